@@ -1,0 +1,67 @@
+"""Shared fixtures: a seeded RNG, a GL context with error checks, and CLI running."""
+
+from __future__ import annotations
+
+import logging
+import os
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, settings
+
+settings.register_profile(
+    "ci", derandomize=True, deadline=None, max_examples=200,
+    suppress_health_check=[HealthCheck.too_slow],
+)
+settings.register_profile("dev", deadline=None, max_examples=200)
+settings.load_profile("ci" if os.environ.get("CI") else "dev")
+
+log = logging.getLogger("vstk.tests")
+
+
+@pytest.fixture
+def rng() -> np.random.Generator:
+    """A seeded generator: every test run sees the same random inputs."""
+    return np.random.default_rng(20261214)
+
+
+@pytest.fixture(scope="session")
+def _gl_session_ctx():
+    from toolkit.errors import BackendUnavailable
+    from toolkit.gl import create_context, renderer_string
+
+    try:
+        ctx = create_context()
+    except BackendUnavailable as exc:
+        pytest.skip(f"no OpenGL 4.3 context through EGL: {exc}")
+    log.warning("GL renderer: %s", renderer_string(ctx))
+    print(f"\n[vstk] GL renderer: {renderer_string(ctx)}")
+    yield ctx
+    ctx.release()
+
+
+@pytest.fixture
+def gl_ctx(_gl_session_ctx):
+    """The session's standalone EGL context; ``ctx.error`` must be GL_NO_ERROR before and after."""
+    ctx = _gl_session_ctx
+    assert ctx.error == "GL_NO_ERROR", f"GL error left over before the test: {ctx.error}"
+    yield ctx
+    err = ctx.error
+    assert err == "GL_NO_ERROR", f"GL error after the test: {err}"
+
+
+@pytest.fixture
+def run_cli(capsys):
+    """Run ``vstk ARGS...`` in-process; return ``(exit_code, stdout, stderr)``."""
+    from toolkit.cli.main import main
+
+    def _run(*args: str):
+        code = 0
+        try:
+            main([str(a) for a in args])
+        except SystemExit as exc:
+            code = exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 1)
+        out = capsys.readouterr()
+        return code, out.out, out.err
+
+    return _run
