@@ -1,0 +1,80 @@
+"""The benchmark's baselines must themselves be right before they judge anything."""
+
+import numpy as np
+import pytest
+
+from toolkit.bench.baselines import CubeFaceBaseline, interpolate_map, raycast_render, subpixel_offsets
+
+
+def fisheye_map(w, h, fov_deg=180.0):
+    """Equidistant fisheye (OpenCV frame), the test's own independent model."""
+    s = (np.arange(w) + 0.5) / w * 2 - 1
+    t = (np.arange(h) + 0.5) / h * 2 - 1
+    fx, fy = np.meshgrid(s, t * h / w)
+    r = np.hypot(fx, fy)
+    theta = r * np.radians(fov_deg) / 2
+    valid = r <= 1.0
+    with np.errstate(invalid="ignore", divide="ignore"):
+        k = np.where(r > 0, np.sin(theta) / np.where(r > 0, r, 1), 1.0)
+    d = np.stack([fx * k, fy * k, np.cos(theta)], axis=-1)
+    d[~valid] = 0
+    return d, valid
+
+
+def scene_quad(z=2.0, half=1.0):
+    v = np.array([[-half, -half, z], [half, -half, z], [half, half, z], [-half, half, z]], dtype=np.float64)
+    f = np.array([[0, 1, 2], [0, 2, 3]])
+    c = np.array([[1, 0, 0], [0, 1, 0], [0, 0, 1], [1, 1, 1]], dtype=np.float64)
+    return v, f, c
+
+
+def test_subpixel_offsets_grid():
+    o = subpixel_offsets(4)
+    assert o.shape == (16, 2)
+    np.testing.assert_allclose(o.mean(axis=0), 0.0, atol=1e-15)
+    assert o.min() == pytest.approx(-0.375) and o.max() == pytest.approx(0.375)
+
+
+def test_interpolate_map_at_zero_offset_is_identity():
+    d, v = fisheye_map(32, 32)
+    di, vi = interpolate_map(d, v, np.zeros((1, 2)))
+    np.testing.assert_allclose(di[vi[..., 0], 0], d[vi[..., 0]], atol=1e-12)
+
+
+def test_raycast_quad_coverage_matches_solid_angle_footprint():
+    d, v = fisheye_map(64, 64)
+    verts, faces, cols = scene_quad()
+    sd, sv = interpolate_map(d, v, subpixel_offsets(4))
+    fr = raycast_render(verts, faces, cols, sd, sv, np.zeros(3))
+    # analytic: a centre ray hits iff |x/z|,|y/z| <= 0.5; check pixels well inside and well outside
+    with np.errstate(invalid="ignore", divide="ignore"):
+        u = np.abs(d[..., 0] / d[..., 2]); w = np.abs(d[..., 1] / d[..., 2])
+    inside = v & (d[..., 2] > 0) & (np.maximum(u, w) < 0.4)
+    outside = v & ((d[..., 2] <= 0) | (np.maximum(u, w) > 0.6))
+    assert inside.sum() > 50 and outside.sum() > 50
+    assert np.all(fr.coverage[inside] == 1.0)
+    assert np.all(fr.coverage[outside] == 0.0)
+    # distance depth of the centre-ish pixels: z / cos
+    np.testing.assert_allclose(fr.depth[inside], 2.0 / d[inside][:, 2], rtol=1e-3)
+
+
+@pytest.mark.parametrize("samples", [0, 4])
+def test_cube_baseline_agrees_with_raycast(gl_ctx, samples):
+    d, v = fisheye_map(96, 96)
+    verts, faces, cols = scene_quad()
+    # move the quad so that it straddles two cube faces (+Z and +X)
+    verts = verts + np.array([1.5, 0.0, 0.0])
+    cube = CubeFaceBaseline(gl_ctx, 256, samples, d.astype(np.float32), v)
+    cube.set_scene(verts, faces, cols, np.zeros(3))
+    cube.render()
+    fr = cube.read()
+    sd, sv = interpolate_map(d, v, subpixel_offsets(4))
+    ref = raycast_render(verts, faces, cols, sd, sv, np.zeros(3))
+    full = (ref.coverage == 1.0)
+    empty = (ref.coverage == 0.0) & v
+    assert full.sum() > 200
+    assert np.mean(fr.coverage[full] > 0.99) > 0.98
+    assert np.mean(fr.coverage[empty] < 0.01) > 0.98
+    err = np.abs(fr.color[full] - ref.color[full]).mean()
+    assert err < 0.02, err
+    np.testing.assert_allclose(fr.depth[full], ref.depth[full], rtol=5e-3)

@@ -1,0 +1,299 @@
+"""The classic methods the visual-sphere rasterizer is measured against.
+
+* :class:`CubeFaceBaseline`: render the six 90-degree faces of a cube around the eye with ordinary GL
+  rasterization (optionally MSAA), then resample the cube through the perspective map (bilinear).
+  What dome tools do today.
+* :func:`raycast_render`: Open3D (Embree) ray casting with ``spp`` jittered-grid samples per pixel; at
+  16 x 16 samples it is the benchmark's ground truth.
+
+Scenes here are plain arrays: ``vertices (n, 3) float64`` in world metres, ``faces (m, 3) int``,
+``colors (n, 3) float`` in [0, 1] (vertex colours, interpolated); the eye is subtracted in float64.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+
+@dataclasses.dataclass
+class Frame:
+    """A rendered perspective-map frame: colour ``(H, W, 3)``, coverage ``(H, W)``, distance depth ``(H, W)``."""
+
+    color: np.ndarray
+    coverage: np.ndarray
+    depth: np.ndarray
+
+
+def subpixel_offsets(n: int) -> np.ndarray:
+    """Centres of an ``n x n`` grid inside a pixel, as offsets in pixels from the pixel centre: ``(n*n, 2)``."""
+    g = (np.arange(n) + 0.5) / n - 0.5
+    sx, sy = np.meshgrid(g, g)
+    return np.stack([sx.ravel(), sy.ravel()], axis=-1)
+
+
+def interpolate_map(dirs: np.ndarray, valid: np.ndarray, offsets_px: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Directions at sub-pixel positions by bilinear interpolation of a map (then renormalized).
+
+    Used for maps without an analytic model (baked maps). ``offsets_px (k, 2)``: (dx, dy) in pixels.
+    Returns ``dirs (H, W, k, 3)`` and ``valid (H, W, k)`` (a sample is valid when its 4 neighbours are).
+    """
+    h, w = valid.shape
+    ys, xs = np.mgrid[0:h, 0:w].astype(np.float64)
+    out = np.zeros((h, w, len(offsets_px), 3))
+    ok = np.zeros((h, w, len(offsets_px)), dtype=bool)
+    vf = valid.astype(np.float64)
+    for j, (dx, dy) in enumerate(offsets_px):
+        x = np.clip(xs + dx, 0, w - 1)
+        y = np.clip(ys + dy, 0, h - 1)
+        x0 = np.clip(np.floor(x).astype(int), 0, w - 2 if w > 1 else 0)
+        y0 = np.clip(np.floor(y).astype(int), 0, h - 2 if h > 1 else 0)
+        x1 = np.minimum(x0 + 1, w - 1)
+        y1 = np.minimum(y0 + 1, h - 1)
+        fx = (x - x0)[..., None]
+        fy = (y - y0)[..., None]
+        d = (
+            dirs[y0, x0] * (1 - fx) * (1 - fy)
+            + dirs[y0, x1] * fx * (1 - fy)
+            + dirs[y1, x0] * (1 - fx) * fy
+            + dirs[y1, x1] * fx * fy
+        )
+        v = vf[y0, x0] * vf[y0, x1] * vf[y1, x0] * vf[y1, x1] > 0
+        n = np.linalg.norm(d, axis=-1, keepdims=True)
+        v &= n[..., 0] > 1e-12
+        out[:, :, j] = np.where(v[..., None], d / np.maximum(n, 1e-12), 0.0)
+        ok[:, :, j] = v & valid
+    return out, ok
+
+
+def raycast_render(
+    vertices: np.ndarray,
+    faces: np.ndarray,
+    colors: np.ndarray,
+    sample_dirs: np.ndarray,
+    sample_valid: np.ndarray,
+    eye: np.ndarray,
+) -> Frame:
+    """Ray cast ``k`` samples per pixel with Open3D and box-filter them.
+
+    Parameters
+    ----------
+    sample_dirs : (H, W, k, 3) float64
+        Unit directions of the samples of each pixel (world frame, from ``eye``).
+    sample_valid : (H, W, k) bool
+    Returns
+    -------
+    Frame
+        Coverage = fraction of valid samples that hit; colour = mean colour of those samples (premultiplied
+        by coverage, i.e. over a black background); depth = mean hit distance of the hitting samples.
+    """
+    import open3d as o3d
+
+    eye = np.asarray(eye, dtype=np.float64)
+    verts_rel = (np.asarray(vertices, dtype=np.float64) - eye).astype(np.float32)
+    scene = o3d.t.geometry.RaycastingScene()
+    scene.add_triangles(o3d.core.Tensor(verts_rel), o3d.core.Tensor(np.asarray(faces, dtype=np.uint32)))
+    h, w, k, _ = sample_dirs.shape
+    d = sample_dirs.reshape(-1, 3).astype(np.float32)
+    rays = np.concatenate([np.zeros_like(d), d], axis=1)
+    res = scene.cast_rays(o3d.core.Tensor(rays), nthreads=0)
+    t = res["t_hit"].numpy()
+    prim = res["primitive_ids"].numpy()
+    uv = res["primitive_uvs"].numpy()
+    hit = np.isfinite(t) & sample_valid.reshape(-1)
+    prim_safe = np.where(hit, prim, 0).astype(np.int64)
+    tri = np.asarray(faces)[prim_safe]
+    c = np.asarray(colors, dtype=np.float64)
+    # Open3D's primitive_uvs (u, v) weight vertices 1 and 2; vertex 0 gets 1 - u - v.
+    col = (
+        c[tri[:, 0]] * (1 - uv[:, :1] - uv[:, 1:2]) + c[tri[:, 1]] * uv[:, :1] + c[tri[:, 2]] * uv[:, 1:2]
+    )
+    col = np.where(hit[:, None], col, 0.0).reshape(h, w, k, 3)
+    tt = np.where(hit, t, 0.0).reshape(h, w, k)
+    hitk = hit.reshape(h, w, k)
+    nvalid = np.maximum(sample_valid.sum(axis=-1), 1)
+    nhit = hitk.sum(axis=-1)
+    coverage = nhit / nvalid
+    color = col.sum(axis=2) / nvalid[..., None]
+    depth = np.where(nhit > 0, tt.sum(axis=-1) / np.maximum(nhit, 1), 0.0)
+    pixel_valid = sample_valid.any(axis=-1)
+    return Frame(
+        color=np.where(pixel_valid[..., None], color, 0.0),
+        coverage=np.where(pixel_valid, coverage, 0.0),
+        depth=np.where(pixel_valid, depth, 0.0),
+    )
+
+
+# Cube faces in the order of ffmpeg's c6x1 layout (right, left, up, down, front, back), each as the
+# rotation camera_from_world whose rows are the face camera's +X, +Y (down), +Z (forward) in the map frame.
+_FACE_AXES = (
+    ((0, 0, -1), (0, 1, 0), (1, 0, 0)),    # +X
+    ((0, 0, 1), (0, 1, 0), (-1, 0, 0)),    # -X
+    ((1, 0, 0), (0, 0, 1), (0, -1, 0)),    # -Y (up in the OpenCV frame)
+    ((1, 0, 0), (0, 0, -1), (0, 1, 0)),    # +Y (down)
+    ((1, 0, 0), (0, 1, 0), (0, 0, 1)),     # +Z
+    ((-1, 0, 0), (0, 1, 0), (0, 0, -1)),   # -Z
+)
+
+_VERT = """
+#version 430
+uniform mat3 face_from_map;
+uniform float near;
+uniform float far;
+in vec3 in_pos;      // relative to the eye, map frame
+in vec3 in_color;
+out vec3 v_color;
+out vec3 v_pos;
+void main() {
+    vec3 p = face_from_map * in_pos;
+    v_color = in_color;
+    v_pos = in_pos;  // interpolated (perspective-correct), its length taken per fragment
+    // 90-degree square frustum looking down +Z. y is not flipped: framebuffer row 0 (read first) is
+    // p.y/p.z = -1, which is texture row t = 0 in the resample lookup below.
+    float a = (far + near) / (far - near);
+    float b = -2.0 * far * near / (far - near);
+    gl_Position = vec4(p.x, p.y, a * p.z + b, p.z);
+}
+"""
+
+_FRAG = """
+#version 430
+in vec3 v_color;
+in vec3 v_pos;
+layout(location = 0) out vec4 out_color;
+layout(location = 1) out vec4 out_depth;
+void main() {
+    out_color = vec4(v_color, 1.0);
+    out_depth = vec4(length(v_pos), 0.0, 0.0, 1.0);
+}
+"""
+
+_RESAMPLE = """
+#version 430
+layout(local_size_x = 16, local_size_y = 16) in;
+uniform sampler2DArray faces_color;
+uniform sampler2DArray faces_depth;
+uniform int width;
+uniform int height;
+uniform mat3 face_from_map[6];
+layout(std430, binding = 0) readonly buffer Dirs { vec4 dirs[]; };     // xyz dir, w valid
+layout(std430, binding = 1) writeonly buffer Out { vec4 outc[]; };     // rgb, coverage
+layout(std430, binding = 2) writeonly buffer OutZ { float outz[]; };
+void main() {
+    ivec2 px = ivec2(gl_GlobalInvocationID.xy);
+    if (px.x >= width || px.y >= height) return;
+    int i = px.y * width + px.x;
+    vec4 d = dirs[i];
+    if (d.w < 0.5) { outc[i] = vec4(0.0); outz[i] = 0.0; return; }
+    vec3 a = abs(d.xyz);
+    int f;
+    if (a.x >= a.y && a.x >= a.z) f = d.x > 0.0 ? 0 : 1;
+    else if (a.y >= a.z) f = d.y < 0.0 ? 2 : 3;
+    else f = d.z > 0.0 ? 4 : 5;
+    vec3 p = face_from_map[f] * d.xyz;
+    vec2 uv = vec2(p.x / p.z, p.y / p.z) * 0.5 + 0.5;
+    vec4 c = texture(faces_color, vec3(uv, float(f)));
+    vec4 z = texture(faces_depth, vec3(uv, float(f)));
+    outc[i] = c;
+    outz[i] = z.a > 0.0 ? z.r / z.a : 0.0;
+}
+"""
+
+
+class CubeFaceBaseline:
+    """Render six cube faces with ordinary rasterization (± MSAA), then resample through a map.
+
+    Parameters
+    ----------
+    ctx : moderngl.Context
+    face_size : int
+        Pixels per cube face edge (512, 1024, 2048).
+    samples : int
+        MSAA samples (0 = none).
+    dirs, valid : (H, W, 3), (H, W)
+        The perspective map the cube is resampled into (map frame = the scene frame around the eye).
+    """
+
+    def __init__(self, ctx, face_size: int, samples: int, dirs: np.ndarray, valid: np.ndarray):
+        self.ctx = ctx
+        self.face_size = face_size
+        self.samples = samples
+        self.height, self.width = valid.shape
+        self.prog = ctx.program(vertex_shader=_VERT, fragment_shader=_FRAG)
+        self.resample = ctx.compute_shader(_RESAMPLE)
+        n = face_size
+        self.tex_color = ctx.texture_array((n, n, 6), 4, dtype="f1")
+        self.tex_depth = ctx.texture_array((n, n, 6), 4, dtype="f4")
+        for t in (self.tex_color, self.tex_depth):
+            t.filter = (0x2601, 0x2601)  # GL_LINEAR
+            t.repeat_x = t.repeat_y = False
+        self.fbo_ms = ctx.framebuffer(
+            color_attachments=[
+                ctx.renderbuffer((n, n), 4, samples=samples, dtype="f1"),
+                ctx.renderbuffer((n, n), 4, samples=samples, dtype="f4"),
+            ],
+            depth_attachment=ctx.depth_renderbuffer((n, n), samples=samples),
+        )
+        self.fbo_resolve = ctx.framebuffer(
+            color_attachments=[ctx.renderbuffer((n, n), 4, dtype="f1"), ctx.renderbuffer((n, n), 4, dtype="f4")]
+        )
+        self._sc = ctx.buffer(reserve=n * n * 4)
+        self._sd = ctx.buffer(reserve=n * n * 16)
+        packed = np.zeros((self.height * self.width, 4), dtype=np.float32)
+        packed[:, :3] = dirs.reshape(-1, 3)
+        packed[:, 3] = valid.reshape(-1)
+        self.buf_dirs = ctx.buffer(packed.tobytes())
+        self.buf_out = ctx.buffer(reserve=self.height * self.width * 16)
+        self.buf_z = ctx.buffer(reserve=self.height * self.width * 4)
+        self.vao = None
+        self._nverts = None
+
+    def set_scene(self, vertices: np.ndarray, faces: np.ndarray, colors: np.ndarray, eye: np.ndarray) -> None:
+        """Upload a scene (eye subtracted in float64 before the float32 upload)."""
+        rel = (np.asarray(vertices, dtype=np.float64) - np.asarray(eye, dtype=np.float64)).astype(np.float32)
+        data = np.concatenate([rel, np.asarray(colors, dtype=np.float32)], axis=1)
+        vbo = self.ctx.buffer(data.tobytes())
+        ibo = self.ctx.buffer(np.asarray(faces, dtype=np.uint32).tobytes())
+        if self.vao is not None:
+            self.vao.release()
+        self.vao = self.ctx.vertex_array(self.prog, [(vbo, "3f 3f", "in_pos", "in_color")], ibo)
+        radius = np.linalg.norm(rel, axis=1)
+        self.prog["near"].value = float(max(1e-3, radius.min() * 0.5))
+        self.prog["far"].value = float(radius.max() * 2.0 + 1.0)
+
+    def render(self) -> None:
+        """Render the six faces and resample them into the map (results stay on the GPU)."""
+        ctx = self.ctx
+        n = self.face_size
+        ctx.enable(0x0B71)  # GL_DEPTH_TEST
+        for f, axes in enumerate(_FACE_AXES):
+            self.prog["face_from_map"].write(np.asarray(axes, dtype=np.float32).T.copy().tobytes())
+            self.fbo_ms.use()
+            self.fbo_ms.clear(0, 0, 0, 0, depth=1.0)
+            self.vao.render()
+            # MSAA resolve (and, for both, a copy into layer f of the face arrays)
+            ctx.copy_framebuffer(self.fbo_resolve, self.fbo_ms)
+            self.fbo_resolve.read_into(self._sc, viewport=(0, 0, n, n), components=4, attachment=0, dtype="f1")
+            self.tex_color.write(self._sc, viewport=(0, 0, f, n, n, 1))
+            self.fbo_resolve.read_into(self._sd, viewport=(0, 0, n, n), components=4, attachment=1, dtype="f4")
+            self.tex_depth.write(self._sd, viewport=(0, 0, f, n, n, 1))
+        ctx.disable(0x0B71)
+        self.tex_color.use(0)
+        self.tex_depth.use(1)
+        self.resample["faces_color"].value = 0
+        self.resample["faces_depth"].value = 1
+        self.resample["width"].value = self.width
+        self.resample["height"].value = self.height
+        mats = np.stack([np.asarray(a, dtype=np.float32) for a in _FACE_AXES])
+        self.resample["face_from_map"].write(np.ascontiguousarray(mats.transpose(0, 2, 1)).tobytes())
+        self.buf_dirs.bind_to_storage_buffer(0)
+        self.buf_out.bind_to_storage_buffer(1)
+        self.buf_z.bind_to_storage_buffer(2)
+        self.resample.run((self.width + 15) // 16, (self.height + 15) // 16)
+
+    def read(self) -> Frame:
+        """Download the resampled frame."""
+        c = np.frombuffer(self.buf_out.read(), dtype=np.float32).reshape(self.height, self.width, 4)
+        z = np.frombuffer(self.buf_z.read(), dtype=np.float32).reshape(self.height, self.width)
+        return Frame(color=c[..., :3].astype(np.float64), coverage=c[..., 3].astype(np.float64), depth=z.astype(np.float64))
