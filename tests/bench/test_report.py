@@ -1,0 +1,42 @@
+import json
+
+from toolkit.bench.plots import pareto_front, plot_error_vs_time
+from toolkit.bench.report import markdown_table, render_markdown, write_run
+from toolkit.bench.runner import time_it
+
+
+def test_pareto_front_keeps_only_undominated_points():
+    times = [1.0, 2.0, 3.0, 1.5, 5.0]
+    errs = [0.5, 0.2, 0.3, 0.6, 0.1]
+    assert pareto_front(times, errs) == [0, 1, 4]
+
+
+def test_time_it_counts_runs_and_orders_stats():
+    calls = []
+    t = time_it(lambda: calls.append(1), repeat=5, warmup=2)
+    assert len(calls) == 7
+    assert len(t.runs_ms) == 5
+    assert t.min_ms <= t.median_ms <= t.max_ms
+
+
+def test_markdown_and_json_written(tmp_path):
+    run = {
+        "machine": {"cpu": "x", "cores": 2, "gl_renderer": "llvmpipe", "date_utc": "d", "commit": "c"},
+        "mode": "quick",
+        "elapsed_s": 1.0,
+        "sections": [{"id": "s", "title": "S", "columns": ["a", "b"], "rows": [{"a": 1.23456, "b": None}],
+                      "notes": ["n1"]}],
+    }
+    paths = write_run(run, tmp_path)
+    assert json.loads(paths["results"].read_text())["sections"][0]["rows"][0]["a"] == 1.23456
+    md = paths["markdown"].read_text()
+    assert "| 1.235 | – |" in md and "llvmpipe" in md and "- n1" in md
+    assert markdown_table(["x"], [{"x": 1e-5}]).endswith("| 1.00e-05 |")
+    assert render_markdown(run).startswith("# Benchmarks")
+
+
+def test_error_vs_time_plot_is_a_png(tmp_path):
+    p = tmp_path / "p.png"
+    plot_error_vs_time(p, "t", [{"label": "a", "family": "f", "median_ms": 1.0, "err": 0.1},
+                                {"label": "b", "family": "g", "median_ms": 2.0, "err": 0.05}], "err", "error")
+    assert p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
