@@ -1,0 +1,1 @@
+"""Perspective models and perspective maps (picture <-> unit view directions)."""
