@@ -1,0 +1,77 @@
+"""The benchmark run: every stage and accuracy knob, side by side, in one process and one GL context."""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+import traceback
+from pathlib import Path
+from typing import Callable
+
+from toolkit.bench.machine import machine_info
+from toolkit.bench.report import write_run
+
+
+@dataclasses.dataclass
+class BenchConfig:
+    """Sizes and repeat counts; ``quick`` keeps the run under 3 minutes on 2 cores."""
+
+    quick: bool = False
+    repeat: int = 5
+    warmup: int = 1
+    repo: Path = Path(".")
+    plots_dir: Path = Path("docs/img/bench")
+    only: tuple[str, ...] = ()
+
+    @property
+    def mode(self) -> str:
+        return "quick" if self.quick else "full"
+
+
+def _sections() -> list[tuple[str, Callable]]:
+    from toolkit.bench import cases_live, cases_projection, cases_raster
+
+    return [
+        ("projection", cases_projection.map_generation),
+        ("convert", cases_projection.convert_filters),
+        ("live", cases_live.live_path),
+        ("raster", cases_raster.raster_methods),
+        ("scaling", cases_raster.scaling),
+    ]
+
+
+def run_bench(cfg: BenchConfig, progress: Callable[[str], None] = print) -> dict:
+    """Run every section (or ``cfg.only``), write the report files, return the run dict.
+
+    A section that fails is reported as failed with its error in the report (the rest still run);
+    nothing is silently skipped.
+    """
+    from toolkit.gl import create_context
+
+    t0 = time.perf_counter()
+    ctx = create_context()
+    try:
+        run = {"machine": machine_info(ctx, cfg.repo), "mode": cfg.mode, "sections": []}
+        for sid, fn in _sections():
+            if cfg.only and sid not in cfg.only:
+                continue
+            progress(f"bench: {sid} ...")
+            ts = time.perf_counter()
+            try:
+                secs = fn(ctx, cfg)
+            except Exception as exc:  # a failing case is a finding, reported, not hidden
+                secs = [{
+                    "id": sid, "title": f"{sid}: FAILED", "columns": [], "rows": [],
+                    "notes": [f"this section raised {type(exc).__name__}: {exc}",
+                              "traceback: " + " / ".join(traceback.format_exc().splitlines()[-4:])],
+                }]
+            for s in secs if isinstance(secs, list) else [secs]:
+                s.setdefault("elapsed_s", round(time.perf_counter() - ts, 1))
+                run["sections"].append(s)
+            progress(f"bench: {sid} done in {time.perf_counter() - ts:.1f} s")
+        run["elapsed_s"] = round(time.perf_counter() - t0, 1)
+        paths = write_run(run, cfg.repo)
+        run["written"] = {k: str(v) for k, v in paths.items()}
+        return run
+    finally:
+        ctx.release()
