@@ -78,3 +78,18 @@ def test_cube_baseline_agrees_with_raycast(gl_ctx, samples):
     err = np.abs(fr.color[full] - ref.color[full]).mean()
     assert err < 0.02, err
     np.testing.assert_allclose(fr.depth[full], ref.depth[full], rtol=5e-3)
+
+
+@pytest.mark.parametrize("n", [1000, 100_000])
+def test_bench_scene_has_about_n_triangles(n):
+    from toolkit.bench.scenes import bench_scene
+
+    sc = bench_scene(n)
+    assert abs(sc.n_triangles - n) / n < 0.15
+    assert sc.faces.max() < len(sc.vertices)
+    assert np.isfinite(sc.vertices).all() and (sc.colors >= 0).all() and (sc.colors <= 1).all()
+    # spread over all directions: both hemispheres of every axis hold content
+    c = sc.vertices.mean(axis=0)
+    for ax in range(3):
+        assert (sc.vertices[:, ax] > 1).any() and (sc.vertices[:, ax] < -1).any()
+    assert np.abs(c).max() < 1.0
