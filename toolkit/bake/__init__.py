@@ -1,0 +1,1 @@
+"""Bake: what every projector pixel lights (world position, normals, mirror, path length, ids)."""

@@ -1,0 +1,259 @@
+"""Bake a whole venue with caching: each projector's passes are keyed by what they depend on.
+
+Key of a projector = sha256 over (bake format, tool version, the venue geometry the rays can meet,
+this projector's own spec, the effects that change a bake, the bake options). The viewer, the
+content, the blend settings and the other projectors are not in it, so editing them never re-bakes;
+editing one projector re-bakes only it.
+
+Crash safety: a projector folder is trusted only through its ``manifest.json``, which is written
+last (atomically) and records the sha256 of every pass file. A re-bake first removes the old
+manifest, so an interrupted bake (Ctrl-C, a crash) leaves a folder that no later run trusts.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+import toolkit
+from toolkit.bake.passes import PASS_FILES, ProjectorBake, bake_projector, read_pass_files, write_pass_files
+from toolkit.bake.raycast import STATUS_NAMES
+from toolkit.io import atomic_write_text
+
+BAKE_FORMAT = "vstk-bake/1"
+#: effects whose presence changes what a bake computes
+BAKE_EFFECTS = ("mirror", "lens_distortion", "npp", "incidence")
+MANIFEST = "manifest.json"
+
+
+def _sha(obj) -> str:
+    return hashlib.sha256(json.dumps(obj, sort_keys=True, default=_json_default).encode()).hexdigest()
+
+
+def _json_default(x):
+    if isinstance(x, np.ndarray):
+        return x.tolist()
+    if isinstance(x, (np.floating, np.integer)):
+        return x.item()
+    if isinstance(x, (set, frozenset)):
+        return sorted(x)
+    if isinstance(x, Path):
+        return str(x)
+    if hasattr(x, "model_dump"):
+        return x.model_dump(mode="json")
+    return repr(x)
+
+
+def _dump(model) -> object:
+    if hasattr(model, "model_dump"):
+        return model.model_dump(mode="json")
+    return model
+
+
+def file_sha256(path) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for chunk in iter(lambda: fh.read(1 << 20), b""):
+            h.update(chunk)
+    return h.hexdigest()
+
+
+def _mesh_files_hash(venue) -> str:
+    """Hash of the mesh files the venue refers to (editing a mesh file re-bakes)."""
+    h = hashlib.sha256()
+    for item in list(venue.surfaces) + list(venue.mirrors):
+        f = getattr(item, "file", None)
+        if f:
+            p = Path(venue.base_dir) / f
+            h.update(str(f).encode())
+            h.update(file_sha256(p).encode() if p.is_file() else b"missing")
+    return h.hexdigest()
+
+
+def geometry_hash(venue) -> str:
+    """Hash of everything a ray can meet: surfaces, mirrors and the mesh files."""
+    try:
+        from toolkit.venue.hashing import venue_hash_parts
+
+        parts = venue_hash_parts(venue)
+        if isinstance(parts, dict) and "surfaces" in parts and "mirrors" in parts:
+            return _sha([parts["surfaces"], parts["mirrors"], _mesh_files_hash(venue)])
+    except ImportError:
+        pass
+    return _sha([[_dump(s) for s in venue.surfaces], [_dump(m) for m in venue.mirrors], _mesh_files_hash(venue)])
+
+
+def projector_hash(venue, projector) -> str:
+    try:
+        from toolkit.venue.hashing import venue_hash_parts
+
+        parts = venue_hash_parts(venue)
+        projs = parts.get("projectors") if isinstance(parts, dict) else None
+        if isinstance(projs, dict) and projector.name in projs:
+            return str(projs[projector.name])
+    except ImportError:
+        pass
+    return _sha(_dump(projector))
+
+
+def projector_key(venue, projector, options: dict | None = None) -> str:
+    """Cache key of one projector's bake (see the module docstring)."""
+    effects = sorted(e for e in venue.effects if e in BAKE_EFFECTS)
+    return _sha({
+        "format": BAKE_FORMAT,
+        "tool": toolkit.__version__,
+        "geometry": geometry_hash(venue),
+        "projector": projector_hash(venue, projector),
+        "effects": effects,
+        "options": options or {},
+    })
+
+
+@dataclass
+class ProjectorEntry:
+    name: str
+    folder: Path
+    key: str
+    cached: bool
+    bake: ProjectorBake
+    warnings: list = field(default_factory=list)
+
+
+@dataclass
+class BakeResult:
+    """Result of :func:`bake_venue`: one entry per projector, in venue order."""
+
+    out_dir: Path
+    projectors: list
+
+    def by_name(self, name: str) -> ProjectorEntry:
+        for e in self.projectors:
+            if e.name == name:
+                return e
+        raise KeyError(name)
+
+    @property
+    def rebaked(self) -> list[str]:
+        return [e.name for e in self.projectors if not e.cached]
+
+
+def read_manifest(folder) -> dict | None:
+    path = Path(folder) / MANIFEST
+    try:
+        return json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return None
+
+
+def trusted(folder, key: str) -> dict | None:
+    """The manifest of ``folder`` if it matches ``key`` and every pass file is intact, else None."""
+    man = read_manifest(folder)
+    if not man or man.get("format") != BAKE_FORMAT or man.get("key") != key:
+        return None
+    for name, info in man.get("passes", {}).items():
+        p = Path(folder) / info.get("file", "")
+        if not p.is_file() or file_sha256(p) != info.get("sha256"):
+            return None
+    return man
+
+
+def load_projector(folder, manifest: dict) -> ProjectorBake:
+    bake = read_pass_files(folder, manifest.get("projector"))
+    bake.projector_position = np.asarray(manifest.get("projector_position", [0, 0, 0]), dtype=np.float64)
+    return bake
+
+
+def write_projector(bake: ProjectorBake, folder, key: str, venue_hash: str | None = None,
+                    options: dict | None = None) -> dict:
+    """Write a bake's passes, then its manifest (last)."""
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    paths = write_pass_files(bake, folder, attributes={"vstk.key": key})
+    passes = {name: {"file": p.name, "sha256": file_sha256(p)} for name, p in paths.items()}
+    manifest = {
+        "format": BAKE_FORMAT,
+        "tool_version": toolkit.__version__,
+        "projector": bake.name,
+        "key": key,
+        "venue_hash": venue_hash,
+        "resolution": list(bake.resolution),
+        "projector_position": bake.projector_position.tolist(),
+        "passes": passes,
+        "units": "metres",
+        "frame": "world (right-handed, +Z up); arrays (height, width), row 0 = picture top",
+        "channels": {
+            "world_position": "R,G,B = x,y,z; A = hit",
+            "surface_normal": "R,G,B = lit-side normal; A = hit",
+            "mirror_normal": "R,G,B = mirror normal; PX,PY,PZ = mirror point; A = usable-cap mask",
+            "path_length": "L = path length projector->mirror->surface (m); C = incidence cosine; A = hit",
+            "surface_id": "id = venue surface index + 1 (0 = none); status = code",
+        },
+        "status_codes": {str(k): v for k, v in STATUS_NAMES.items()},
+        "options": options or {},
+        "stats": bake.stats(),
+        "warnings": list(bake.warnings),
+        "seconds": bake.seconds,
+    }
+    atomic_write_text(folder / MANIFEST, json.dumps(manifest, indent=2, sort_keys=True))
+    return manifest
+
+
+def invalidate(folder) -> None:
+    """Remove a folder's manifest so that nothing in it is trusted any more."""
+    try:
+        os.remove(Path(folder) / MANIFEST)
+    except FileNotFoundError:
+        pass
+
+
+def bake_venue(venue, out_dir, *, force: bool = False, geometry: str = "exact", max_bounces: int = 4,
+               only: list[str] | None = None,
+               progress: Callable[[str, str], None] | None = None) -> BakeResult:
+    """Bake every projector of ``venue`` into ``out_dir/<projector>/``, reusing trusted caches.
+
+    Parameters
+    ----------
+    force : bool
+        Re-bake even where the cache is valid.
+    only : list of str, optional
+        Projector names to bake (others are skipped, not touched).
+    progress : callable(name, stage), optional
+        Called with stage ``"cached"``, ``"start"`` and ``"done"`` for each projector.
+    """
+    from toolkit.bake.scene import build_trace_scene
+
+    out_dir = Path(out_dir)
+    options = {"geometry": geometry, "max_bounces": max_bounces}
+    vh = geometry_hash(venue)
+    scene = None
+    entries = []
+    for projector in venue.projectors:
+        if only is not None and projector.name not in only:
+            continue
+        folder = out_dir / projector.name
+        key = projector_key(venue, projector, options)
+        man = None if force else trusted(folder, key)
+        if man is not None:
+            bake = load_projector(folder, man)
+            bake.warnings = list(man.get("warnings", []))
+            entries.append(ProjectorEntry(projector.name, folder, key, True, bake, bake.warnings))
+            if progress:
+                progress(projector.name, "cached")
+            continue
+        if progress:
+            progress(projector.name, "start")
+        invalidate(folder)
+        if scene is None:
+            scene = build_trace_scene(venue, geometry=geometry)
+        bake = bake_projector(venue, projector, scene=scene, max_bounces=max_bounces)
+        write_projector(bake, folder, key, venue_hash=vh, options=options)
+        entries.append(ProjectorEntry(projector.name, folder, key, False, bake, list(bake.warnings)))
+        if progress:
+            progress(projector.name, "done")
+    return BakeResult(out_dir=out_dir, projectors=entries)
