@@ -1,0 +1,107 @@
+"""Tracer: analytic shapes vs Open3D meshes, back faces, holes, multi-bounce mirrors, no NaN."""
+
+import numpy as np
+import trimesh
+
+from toolkit.bake.mirror import normalize
+from toolkit.bake.raycast import (STATUS_BACKFACE, STATUS_BOUNCES, STATUS_HIT, STATUS_MISS, MeshMirror, MeshShape,
+                                  TraceScene, trace)
+from toolkit.bake.shapes import Box, Cylinder, Dome, Rect
+
+
+def _sphere_dirs(rng, n=2000):
+    return normalize(rng.normal(size=(n, 3)))
+
+
+def test_box_from_inside_hits_every_ray_on_its_faces(rng):
+    box = Box(np.array([0.0, 0.0, 1.5]), (4.0, 3.0, 3.0))
+    d = _sphere_dirs(rng)
+    o = np.tile([0.3, -0.2, 1.0], (len(d), 1))
+    res = trace(TraceScene([box]), o, d)
+    assert (res.status == STATUS_HIT).all()
+    p = res.position
+    on_face = np.isclose(np.abs(p[:, 0]), 2.0) | np.isclose(np.abs(p[:, 1]), 1.5) | \
+        np.isclose(p[:, 2], 0.0) | np.isclose(p[:, 2], 3.0)
+    assert on_face.all()
+    # inward normals: the ray arrives against them
+    assert (np.sum(res.normal * d, axis=1) < 0).all()
+    np.testing.assert_allclose(res.path_length, np.linalg.norm(p - o, axis=1), atol=1e-12)
+
+
+def test_cylinder_arc_and_height_bound_the_hits(rng):
+    cyl = Cylinder(np.zeros(3), 3.0, 2.0, arc_deg=(-90.0, 90.0))
+    d = _sphere_dirs(rng)
+    o = np.tile([0.0, 0.0, 1.0], (len(d), 1))
+    res = trace(TraceScene([cyl]), o, d)
+    hit = res.status == STATUS_HIT
+    p = res.position[hit]
+    az = np.degrees(np.arctan2(-p[:, 0], p[:, 1]))
+    assert (np.abs(az) <= 90 + 1e-9).all() and (p[:, 2] >= -1e-9).all() and (p[:, 2] <= 2 + 1e-9).all()
+    np.testing.assert_allclose(np.hypot(p[:, 0], p[:, 1]), 3.0, atol=1e-12)
+    # half the azimuths times the band |elevation| < atan(1 / 3) (uniform directions: fraction sin)
+    assert abs(hit.mean() - 0.5 * np.sin(np.arctan(1.0 / 3.0))) < 0.03
+
+
+def test_mesh_dome_agrees_with_analytic_dome_within_chord_error(rng):
+    sphere = trimesh.creation.icosphere(subdivisions=4, radius=2.5)
+    sphere.invert()  # normals inwards: the lit side faces the audience
+    d = _sphere_dirs(rng)
+    d = d[d[:, 2] > 0.05]
+    o = np.tile([0.1, 0.2, 0.3], (len(d), 1))
+    exact = trace(TraceScene([Dome(np.zeros(3), 2.5)]), o, d)
+    mesh = trace(TraceScene([MeshShape.from_trimesh(sphere)]), o, d)
+    both = (exact.status == STATUS_HIT) & (mesh.status == STATUS_HIT)
+    assert both.mean() > 0.95
+    edge = sphere.edges_unique_length.max()
+    chord = 2.5 - np.sqrt(2.5 ** 2 - (edge / np.sqrt(3)) ** 2)
+    radial = np.abs(np.linalg.norm(mesh.position[both], axis=1) - 2.5)
+    assert radial.max() <= 1.05 * chord
+
+
+def test_flipped_mesh_normals_give_backface_status_not_a_crash(rng):
+    sphere = trimesh.creation.icosphere(subdivisions=3, radius=2.0)  # outward normals, seen from inside
+    d = _sphere_dirs(rng, 500)
+    o = np.zeros((len(d), 3))
+    res = trace(TraceScene([MeshShape.from_trimesh(sphere)]), o, d)
+    assert (res.status == STATUS_BACKFACE).all()
+    assert (res.position == 0).all() and np.isfinite(res.path_length).all()
+
+
+def test_mesh_with_a_hole_lets_rays_through(rng):
+    sphere = trimesh.creation.icosphere(subdivisions=3, radius=2.0)
+    sphere.invert()
+    keep = sphere.triangles_center[:, 2] < 1.5  # cut a hole around the north pole
+    holed = trimesh.Trimesh(sphere.vertices, sphere.faces[keep], process=False)
+    d = _sphere_dirs(rng, 2000)
+    res = trace(TraceScene([MeshShape.from_trimesh(holed)]), np.zeros((len(d), 3)), d)
+    up = d[:, 2] > 0.8
+    assert (res.status[up] == STATUS_MISS).all()
+    assert (res.status[d[:, 2] < 0.5] == STATUS_HIT).all()
+
+
+def test_two_plane_mirrors_bounce_twice_and_path_adds_up():
+    # periscope: mirror 1 at x=0 turns +X into +Z, mirror 2 at z=2 turns +Z into +X, then the wall at x=3
+    def quad(center, normal, size=1.0):
+        n = normalize(np.asarray(normal, float))
+        u = normalize(np.cross(n, [0.0, 1.0, 0.0]))
+        v = np.cross(n, u)
+        c = np.asarray(center, float)
+        verts = np.array([c - u - v, c + u - v, c + u + v, c - u + v]) * 1.0
+        verts = c + (verts - c) * size
+        faces = np.array([[0, 1, 2], [0, 2, 3]])
+        if np.dot(np.cross(verts[1] - verts[0], verts[2] - verts[0]), n) < 0:
+            faces = faces[:, ::-1]
+        return verts, faces
+
+    v1, f1 = quad([1.0, 0.0, 0.0], [-1.0, 0.0, 1.0])
+    v2, f2 = quad([1.0, 0.0, 2.0], [1.0, 0.0, -1.0])
+    wall = Rect(np.array([3.0, 0.0, 2.0]), np.array([-1.0, 0.0, 0.0]), np.array([0.0, 0.0, 1.0]), (4.0, 4.0))
+    scene = TraceScene([wall], [MeshMirror(v1, f1), MeshMirror(v2, f2)])
+    o = np.array([[0.0, 0.0, 0.0], [0.0, 0.1, 0.0]])
+    d = np.array([[1.0, 0.0, 0.0], [1.0, 0.0, 0.0]])
+    res = trace(scene, o, d, require_mirror=True)
+    assert (res.status == STATUS_HIT).all() and (res.bounces == 2).all()
+    np.testing.assert_allclose(res.position[0], [3.0, 0.0, 2.0], atol=1e-9)
+    np.testing.assert_allclose(res.path_length, 1.0 + 2.0 + 2.0, atol=1e-9)
+    capped = trace(scene, o, d, max_bounces=1)
+    assert (capped.status == STATUS_BOUNCES).all()
