@@ -291,6 +291,9 @@ def _message(err: dict, path: tuple) -> tuple[str, str | None, tuple]:
     value = err.get("input")
     if typ == "venue":
         return ctx.get("message", err["msg"]), ctx.get("allowed") or None, _extend(path, ctx.get("key", ""))
+    if typ == "missing" and path and isinstance(path[-1], int):
+        need = path[-1] + int(ctx.get("n_missing", 1))
+        return f"has {path[-1]} items", f"exactly {need} items", path[:-1]
     if typ == "missing":
         return f"missing required key {str(path[-1])!r}" if path else "missing value", None, path
     if typ in ("union_tag_invalid", "union_tag_not_found"):
@@ -334,8 +337,12 @@ def _message(err: dict, path: tuple) -> tuple[str, str | None, tuple]:
 
 def _validation_error(doc: Document, exc: ValidationError) -> VenueError:
     errors = exc.errors(include_url=False)
-    err = errors[0]
-    path = _data_path(doc.data, tuple(err["loc"]))
+    err = dict(errors[0])
+    loc = tuple(err["loc"])
+    if err["type"] == "missing" and loc and isinstance(loc[-1], int):  # a short tuple: count what is missing
+        n = sum(1 for e in errors if e["type"] == "missing" and tuple(e["loc"][:-1]) == loc[:-1])
+        err["ctx"] = {"n_missing": n}
+    path = _data_path(doc.data, loc)
     message, allowed, path = _message(err, path)
     return doc.error(path, message, allowed)
 

@@ -96,13 +96,13 @@ def _integer(value: Any) -> int:
 
 Num = Annotated[float, BeforeValidator(_number)]
 Int = Annotated[int, BeforeValidator(_integer)]
-PosNum = Annotated[Num, Field(gt=0)]
+PosNum = Annotated[float, Field(gt=0), BeforeValidator(_number)]
 Vec2 = tuple[Num, Num]
 Vec3 = tuple[Num, Num, Num]
 Row4 = tuple[Num, Num, Num, Num]
 Matrix4 = tuple[Row4, Row4, Row4, Row4]
 Name = Annotated[StrictStr, Field(pattern=r"^[A-Za-z0-9][A-Za-z0-9_.-]{0,63}$")]
-Pixels = Annotated[Int, Field(ge=1, le=MAX_RESOLUTION)]
+Pixels = Annotated[int, Field(ge=1, le=MAX_RESOLUTION), BeforeValidator(_integer)]
 IDENTITY4 = ((1.0, 0.0, 0.0, 0.0), (0.0, 1.0, 0.0, 0.0), (0.0, 0.0, 1.0, 0.0), (0.0, 0.0, 0.0, 1.0))
 
 
@@ -160,9 +160,9 @@ class DomeSurface(VenueModel):
     name: Name
     center: Vec3 = (0.0, 0.0, 0.0)
     radius_m: PosNum
-    tilt_deg: Annotated[Num, Field(ge=-90, le=90)] = 0.0
+    tilt_deg: Annotated[float, Field(ge=-90, le=90), BeforeValidator(_number)] = 0.0
     elevation_deg: Vec2 = (0.0, 90.0)
-    segments: Annotated[Int, Field(ge=8, le=2048)] = 128
+    segments: Annotated[int, Field(ge=8, le=2048), BeforeValidator(_integer)] = 128
 
     @field_validator("elevation_deg")
     @classmethod
@@ -185,7 +185,7 @@ class SphereSurface(VenueModel):
     center: Vec3 = (0.0, 0.0, 0.0)
     radius_m: PosNum
     inside: StrictBool = True
-    segments: Annotated[Int, Field(ge=8, le=2048)] = 128
+    segments: Annotated[int, Field(ge=8, le=2048), BeforeValidator(_integer)] = 128
 
 
 class CylinderSurface(VenueModel):
@@ -196,7 +196,7 @@ class CylinderSurface(VenueModel):
     height_m: PosNum
     arc_deg: Vec2 = (-180.0, 180.0)
     inside: StrictBool = True
-    segments: Annotated[Int, Field(ge=8, le=4096)] = 256
+    segments: Annotated[int, Field(ge=8, le=4096), BeforeValidator(_integer)] = 256
 
     @field_validator("arc_deg")
     @classmethod
@@ -276,7 +276,7 @@ Surface = Annotated[
 
 class MirrorCap(VenueModel):
     axis: Vec3
-    half_angle_deg: Annotated[Num, Field(gt=0, le=180)]
+    half_angle_deg: Annotated[float, Field(gt=0, le=180), BeforeValidator(_number)]
 
     @field_validator("axis")
     @classmethod
@@ -297,7 +297,7 @@ class SphereMirror(VenueModel):
     center: Vec3
     radius_m: PosNum
     cap: MirrorCap | None = None
-    segments: Annotated[Int, Field(ge=8, le=2048)] = 128
+    segments: Annotated[int, Field(ge=8, le=2048), BeforeValidator(_integer)] = 128
 
 
 class MeshMirror(MeshSource):
@@ -357,10 +357,10 @@ class NppTable(VenueModel):
 
 class PinholeLens(VenueModel):
     type: Literal["pinhole"]
-    throw_ratio: Annotated[Num, Field(gt=0, le=100)] | None = None
-    fov_deg: Annotated[Num, Field(gt=0, lt=180)] | None = None
+    throw_ratio: Annotated[float, Field(gt=0, le=100), BeforeValidator(_number)] | None = None
+    fov_deg: Annotated[float, Field(gt=0, lt=180), BeforeValidator(_number)] | None = None
     fov_type: Literal["horizontal", "vertical", "diagonal"] = "horizontal"
-    shift: tuple[Annotated[Num, Field(ge=-4, le=4)], Annotated[Num, Field(ge=-4, le=4)]] = (0.0, 0.0)
+    shift: tuple[Annotated[float, Field(ge=-4, le=4), BeforeValidator(_number)], Annotated[float, Field(ge=-4, le=4), BeforeValidator(_number)]] = (0.0, 0.0)
     distortion: Distortion | None = None
     npp: NppTable | None = None
 
@@ -504,9 +504,9 @@ class Pose(VenueModel):
 
 
 class Brightness(VenueModel):
-    lumens: Annotated[Num, Field(gt=0, le=1e6)] = 3000.0
-    gamma: Annotated[Num, Field(ge=0.5, le=5)] = 2.2
-    vignetting: Annotated[Num, Field(ge=0, le=1)] = 0.0
+    lumens: Annotated[float, Field(gt=0, le=1e6), BeforeValidator(_number)] = 3000.0
+    gamma: Annotated[float, Field(ge=0.5, le=5), BeforeValidator(_number)] = 2.2
+    vignetting: Annotated[float, Field(ge=0, le=1), BeforeValidator(_number)] = 0.0
 
 
 class Projector(VenueModel):
@@ -537,7 +537,7 @@ class Orientation(VenueModel):
 
 class Tracking(VenueModel):
     port: StrictStr
-    baud: Annotated[Int, Field(ge=50, le=4_000_000)] = 115200
+    baud: Annotated[int, Field(ge=50, le=4_000_000), BeforeValidator(_integer)] = 115200
     parity: Literal["N", "E", "O"] = "N"
     protocol: Literal["vstk-ascii"] = "vstk-ascii"
     venue_from_tracker: Matrix4 = IDENTITY4
@@ -588,8 +588,8 @@ class Content(VenueModel):
 
 
 class Blend(VenueModel):
-    gamma: Annotated[Num, Field(ge=0.5, le=5)] = 2.2
-    falloff: Annotated[Num, Field(ge=0, le=0.5)] = 0.1
+    gamma: Annotated[float, Field(ge=0.5, le=5), BeforeValidator(_number)] = 2.2
+    falloff: Annotated[float, Field(ge=0, le=0.5), BeforeValidator(_number)] = 0.1
 
 
 EffectName = Literal["mirror", "inverse_square", "incidence", "blend", "lens_distortion", "npp", "vignetting"]
