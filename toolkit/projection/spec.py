@@ -49,6 +49,8 @@ def _parse_value(model: str, key: str, raw: str, kind):
             return int(raw)
         except ValueError:
             raise InputError(f"{model}: {key}={raw!r} is not an integer") from None
+    if what == "str":
+        return raw
     if what == "choice":
         if raw not in extra:
             raise InputError(f"{model}: {key}={raw!r} unknown (allowed: {', '.join(extra)})")
