@@ -41,7 +41,7 @@ class SphereFisheye(ViewModel):
     def _unproject_f(self, f):
         u = f * self.c
         q = 1.0 - np.sum(u * u, axis=-1)
-        ok = q >= 0
+        ok = q >= -1e-14  # the rim, up to rounding
         return np.concatenate([u, np.sqrt(np.maximum(q, 0.0))[..., None]], axis=-1), ok
 
     def _project_f(self, v):
@@ -80,7 +80,7 @@ class EllipsoidLens(ViewModel):
     def _unproject_f(self, f):
         ux, uy = f[..., 0] * self.c, f[..., 1] * self.c
         q = 1.0 - ux * ux - uy * uy
-        ok = q >= 0
+        ok = q >= -1e-14  # the rim, up to rounding
         uz = np.sqrt(np.maximum(q, 0.0))
         # (ux / a, uy / b, uz) with ux / a = fx c/a and uy / b = fy (c/a) / (b/a)
         return np.stack([f[..., 0] * self.c_over_a, f[..., 1] * self.c_over_a / self.b_over_a, uz], axis=-1), ok

@@ -57,7 +57,7 @@ def theta_of_r(r, k: float, h: float):
         ok = np.ones(r.shape, dtype=bool)
     else:
         x = np.sin(k * h) * r
-        ok = np.abs(x) <= 1.0
+        ok = np.abs(x) <= 1.0 + 1e-14  # asin argument just above 1 by rounding: clipped, beyond: masked
         theta = np.arcsin(np.clip(x, -1.0, 1.0)) / k
     ok &= np.isfinite(theta) & (theta <= np.pi * (1.0 + 1e-15))
     return np.where(ok, np.minimum(theta, np.pi), 0.0), ok
