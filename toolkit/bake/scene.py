@@ -55,14 +55,14 @@ def build_trace_scene(venue, geometry: str = "exact", with_mirrors: bool | None 
     """
     if geometry not in GEOMETRY_MODES:
         raise InputError(f"geometry {geometry!r}: allowed {', '.join(GEOMETRY_MODES)}")
-    from toolkit.venue.geometry import mirror_mesh, surface_mesh
-
     if with_mirrors is None:
         with_mirrors = "mirror" in set(venue.effects)
     surfaces = []
     for surf in venue.surfaces:
         shape = analytic_surface(surf) if geometry == "exact" else None
         if shape is None:
+            from toolkit.venue.geometry import surface_mesh
+
             mesh = surface_mesh(surf, venue.base_dir)
             shape = MeshShape.from_trimesh(mesh, name=surf.name, smooth=False)
         surfaces.append(shape)
@@ -76,6 +76,8 @@ def build_trace_scene(venue, geometry: str = "exact", with_mirrors: bool | None 
                 mirrors.append(SphereMirror(center=_vec(m.center), radius_m=float(m.radius_m),
                                             cap_axis=axis, cap_half_angle_deg=half, name=m.name))
             else:
+                from toolkit.venue.geometry import mirror_mesh
+
                 mesh = mirror_mesh(m, venue.base_dir)
                 mirrors.append(MeshMirror(np.asarray(mesh.vertices), np.asarray(mesh.faces), name=m.name,
                                           vertex_normals=np.asarray(mesh.vertex_normals)))

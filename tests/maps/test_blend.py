@@ -1,0 +1,87 @@
+"""Blend weights: sum to 1 on lit surface points, smooth falloff, black outside coverage, gamma."""
+
+import numpy as np
+import pytest
+
+from tolerances import BLEND_SUM
+from toolkit.bake.passes import bake_rays
+from toolkit.bake.plan import COUNTERS, reset_counters
+from toolkit.bake.raycast import TraceScene
+from toolkit.bake.rays import LensRays, pinhole_dirs
+from toolkit.bake.shapes import Rect
+from toolkit.maps.blend import blend_weights, sample_weight, smoothstep
+
+WALL = Rect(np.array([0.0, 3.0, 1.5]), np.array([0.0, -1.0, 0.0]), np.array([0.0, 0.0, 1.0]), (8.0, 4.0))
+
+
+def _pose(x, z=1.5):
+    m = np.eye(4)
+    m[:3, 0], m[:3, 1], m[:3, 2], m[:3, 3] = [1, 0, 0], [0, 0, -1], [0, 1, 0], [x, 0, z]
+    return m
+
+
+def _bakes(size, xs=(-1.0, 1.0), throw=1.0):
+    w, h = size
+    k = np.array([[throw * w, 0, w / 2], [0, throw * w, h / 2], [0, 0, 1.0]])
+    d, v = pinhole_dirs(k, size)
+    rays = LensRays(np.zeros_like(d), d, v)
+    return [bake_rays(TraceScene([WALL]), _pose(x), rays, name=f"p{i}") for i, x in enumerate(xs)]
+
+
+def _displayed_sum(bakes, weights):
+    """At every lit sample point: own weight + the others' weight maps sampled (bilinear) there."""
+    errs = []
+    for i, b in enumerate(bakes):
+        pts, sid = b.world_position[b.hit], b.surface_id[b.hit]
+        total = weights[i][b.hit].copy()
+        for j, bj in enumerate(bakes):
+            if j != i:
+                total += sample_weight(weights[j], bj, pts, sid)[0]
+        errs.append(np.abs(total - 1.0))
+    return np.concatenate(errs)
+
+
+def test_weights_sum_to_one_on_every_lit_point_at_640x360():
+    bakes = _bakes((640, 360))
+    w, sig, ov = blend_weights(bakes, falloff=0.1, gamma=2.2)
+    assert 0.3 < ov[0].mean() < 0.36  # projectors 2 m apart, 4 m wide pictures at 3 m: 1/3 overlap
+    assert _displayed_sum(bakes, w).max() < BLEND_SUM
+
+
+def test_small_bake_sum_error_shrinks_with_the_ramp_width():
+    bakes = _bakes((160, 90))
+    e_narrow = _displayed_sum(bakes, blend_weights(bakes, falloff=0.1)[0]).max()
+    e_wide = _displayed_sum(bakes, blend_weights(bakes, falloff=0.3)[0]).max()
+    # bilinear sampling error ~ (pixels per ramp)^-2: 9 px -> < 1e-2, 27 px -> ~1e-3
+    assert e_narrow < 1e-2 and e_wide < 1.5e-3 and e_wide < e_narrow / 4
+
+
+def test_falloff_is_smooth_monotone_and_black_outside():
+    bakes = _bakes((160, 90))
+    w, sig, ov = blend_weights(bakes, falloff=0.1, gamma=2.0)
+    row = w[0][45]
+    # alone on the left, fading to 0 toward its right border through the overlap
+    assert np.allclose(row[:40], 1.0)
+    right = row[100:]
+    assert (np.diff(right) <= 1e-12).all() and right[-1] < 0.01
+    assert np.max(np.abs(np.diff(row))) < 0.1  # no step larger than 0.1 between neighbours
+    np.testing.assert_allclose(sig[0], np.sqrt(w[0]), atol=1e-12)
+    lonely = _bakes((64, 36), xs=(0.0,))
+    w1, _, ov1 = blend_weights(lonely)
+    assert (w1[0][lonely[0].hit] == 1.0).all() and not ov1[0].any()
+
+
+def test_unlit_pixels_are_black_and_counters_count_blend():
+    reset_counters()
+    bakes = _bakes((80, 45), throw=0.3)  # wide lens: part of the picture misses the 8x4 m wall
+    assert not bakes[0].hit.all()
+    w, sig, _ = blend_weights(bakes)
+    assert (w[0][~bakes[0].hit] == 0).all() and (sig[0][~bakes[0].hit] == 0).all()
+    assert np.isfinite(w[0]).all()
+    assert COUNTERS["blend"] == 1
+
+
+@pytest.mark.parametrize("x", [-0.5, 0.0, 0.5, 1.0, 2.0])
+def test_smoothstep_is_clamped(x):
+    y = float(smoothstep(np.array(x)))
+    assert 0.0 <= y <= 1.0 and (y == 0.0 if x <= 0 else True) and (y == 1.0 if x >= 1 else True)

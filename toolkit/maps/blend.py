@@ -1,0 +1,212 @@
+"""Multi-projector blend weights: sum to 1 on every lit surface point, smooth toward each border.
+
+For projector ``i`` and a surface point X, ``e_i(X)`` is
+``smoothstep(dist_i(X) / ramp_i)``: ``dist_i`` is the distance (in pixels) from X's position in
+i's picture to the nearest pixel that i does not light (the picture border and any coverage hole,
+from a Euclidean distance transform of the hit mask), ``ramp_i = falloff * min(W_i, H_i)``; it is 0
+where i does not light X. The linear-light weight is ``w_i(X) = e_i(X) / sum_k e_k(X)``, so the
+weights of all projectors that light X sum to 1; ``w_i = 1`` where i is alone. The signal-space
+blend a player multiplies by is ``w^(1/gamma)``.
+
+X's position in another projector's picture is found without inverting its lens or mirror: the
+nearest of that projector's baked surface points (a k-d tree), refined to sub-pixel accuracy with
+the local Jacobian of its world-position pass, accepted if it is within 1.5 pixel footprints and on
+the same surface. Pure numpy + scipy.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from toolkit.bake.plan import COUNTERS
+
+
+def smoothstep(x):
+    """``3x^2 - 2x^3`` on [0, 1], clamped outside.
+
+    >>> smoothstep(np.array([-1.0, 0.5, 2.0])).tolist()
+    [0.0, 0.5, 1.0]
+    """
+    x = np.clip(np.asarray(x, dtype=np.float64), 0.0, 1.0)
+    return x * x * (3.0 - 2.0 * x)
+
+
+def _bilinear(img: np.ndarray, u: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Sample (H, W) ``img`` at continuous pixel coords (pixel centre i at i + 0.5), edge-clamped."""
+    h, w = img.shape
+    x = np.clip(u - 0.5, 0.0, w - 1.0)
+    y = np.clip(v - 0.5, 0.0, h - 1.0)
+    x0 = np.minimum(np.floor(x).astype(np.int64), max(w - 2, 0))
+    y0 = np.minimum(np.floor(y).astype(np.int64), max(h - 2, 0))
+    x1 = np.minimum(x0 + 1, w - 1)
+    y1 = np.minimum(y0 + 1, h - 1)
+    fx, fy = x - x0, y - y0
+    return ((1 - fx) * (1 - fy) * img[y0, x0] + fx * (1 - fy) * img[y0, x1]
+            + (1 - fx) * fy * img[y1, x0] + fx * fy * img[y1, x1])
+
+
+@dataclass
+class CoverageLocator:
+    """Finds surface points in one projector's picture (sub-pixel), from its bake."""
+
+    world_position: np.ndarray  # (H, W, 3)
+    hit: np.ndarray             # (H, W)
+    surface_id: np.ndarray      # (H, W)
+
+    def __post_init__(self):
+        from scipy.spatial import cKDTree
+
+        wp = np.asarray(self.world_position, dtype=np.float64)
+        self.h, self.w = self.hit.shape
+        self.rows, self.cols = np.nonzero(self.hit)
+        self.tree = cKDTree(wp[self.hit]) if self.rows.size else None
+        # central-difference Jacobian d S / d (u, v) where both neighbours are lit, else one-sided
+        self.du = self._diff(wp, axis=1)
+        self.dv = self._diff(wp, axis=0)
+        foot = np.maximum(np.linalg.norm(self.du, axis=-1), np.linalg.norm(self.dv, axis=-1))
+        self.footprint = foot
+
+    def _diff(self, wp, axis):
+        hit = self.hit
+        fwd = np.zeros_like(wp)
+        bwd = np.zeros_like(wp)
+        okf = np.zeros(hit.shape, dtype=bool)
+        okb = np.zeros(hit.shape, dtype=bool)
+        a = tuple(slice(None, -1) if k == axis else slice(None) for k in range(2))
+        b = tuple(slice(1, None) if k == axis else slice(None) for k in range(2))
+        fwd[a] = wp[b] - wp[a]
+        okf[a] = hit[a] & hit[b]
+        bwd[b] = wp[b] - wp[a]
+        okb[b] = hit[a] & hit[b]
+        both = okf & okb
+        out = np.where(both[..., None], 0.5 * (fwd + bwd), np.where(okf[..., None], fwd, np.where(okb[..., None], bwd, 0.0)))
+        return out
+
+    def locate(self, points: np.ndarray, surface_id: np.ndarray | None = None):
+        """Continuous pixel coords ``(u, v)`` of ``points`` (n, 3) in this picture and a found mask."""
+        n = points.shape[0]
+        u = np.zeros(n)
+        v = np.zeros(n)
+        found = np.zeros(n, dtype=bool)
+        if self.tree is None or n == 0:
+            return u, v, found
+        dist, k = self.tree.query(points)
+        r, c = self.rows[k], self.cols[k]
+        foot = self.footprint[r, c]
+        ok = (foot > 0) & (dist <= 1.5 * foot)
+        if surface_id is not None:
+            ok &= self.surface_id[r, c] == surface_id
+        # one Gauss-Newton step on S(q) + J (du, dv) = X
+        ju, jv = self.du[r, c], self.dv[r, c]
+        rel = points - self.world_position[r, c]
+        a11 = np.sum(ju * ju, -1)
+        a12 = np.sum(ju * jv, -1)
+        a22 = np.sum(jv * jv, -1)
+        b1 = np.sum(ju * rel, -1)
+        b2 = np.sum(jv * rel, -1)
+        det = a11 * a22 - a12 * a12
+        good = det > 1e-30
+        sdet = np.where(good, det, 1.0)
+        dx = np.where(good, (a22 * b1 - a12 * b2) / sdet, 0.0)
+        dy = np.where(good, (a11 * b2 - a12 * b1) / sdet, 0.0)
+        dx = np.clip(dx, -1.0, 1.0)
+        dy = np.clip(dy, -1.0, 1.0)
+        u = c + 0.5 + dx
+        v = r + 0.5 + dy
+        found = ok
+        return np.where(found, u, 0.0), np.where(found, v, 0.0), found
+
+
+class EdgeFunction:
+    """``e(u, v)`` of one projector: picture-border ramps times a coverage-hole ramp.
+
+    ``e = smoothstep(min(u, W - u) / R) * smoothstep(min(v, H - v) / R) * hole(u, v)`` with
+    ``R = falloff * min(W, H)`` pixels, ``(u, v)`` continuous pixel coordinates (0 at the picture
+    corner) and ``hole`` the smoothstep of the distance to the nearest unlit pixel inside the picture
+    (bilinear between pixel centres). Separable border ramps keep the ratio of two projectors' ramps
+    smooth where they fade out toward the same surface edge.
+    """
+
+    def __init__(self, hit: np.ndarray, falloff: float):
+        self.hit = np.asarray(hit, dtype=bool)
+        self.h, self.w = self.hit.shape
+        self.ramp = float(falloff) * min(self.w, self.h)
+        if self.ramp > 0:
+            from scipy.ndimage import distance_transform_edt
+
+            pad = np.pad(self.hit, 1, constant_values=True)  # the border is handled separately
+            holes = distance_transform_edt(pad)[1:-1, 1:-1] - 0.5
+            self.hole = np.where(self.hit, smoothstep(holes / self.ramp), 0.0)
+        else:
+            self.hole = self.hit.astype(np.float64)
+
+    def __call__(self, u: np.ndarray, v: np.ndarray) -> np.ndarray:
+        inside = (u >= 0) & (u <= self.w) & (v >= 0) & (v <= self.h)
+        if self.ramp > 0:
+            border = smoothstep(np.minimum(u, self.w - u) / self.ramp) * smoothstep(np.minimum(v, self.h - v) / self.ramp)
+        else:
+            border = np.ones(np.shape(u))
+        return np.where(inside, border * _bilinear(self.hole, u, v), 0.0)
+
+    def at_pixels(self) -> np.ndarray:
+        u, v = np.meshgrid(np.arange(self.w) + 0.5, np.arange(self.h) + 0.5)
+        if self.ramp > 0:
+            border = smoothstep(np.minimum(u, self.w - u) / self.ramp) * smoothstep(np.minimum(v, self.h - v) / self.ramp)
+        else:
+            border = np.ones(u.shape)
+        return np.where(self.hit, np.maximum(border * self.hole, 1e-9), 0.0)
+
+
+def blend_weights(bakes, *, falloff: float = 0.1, gamma: float = 2.2):
+    """Blend weights of every projector.
+
+    Parameters
+    ----------
+    bakes : list of objects with ``world_position (H, W, 3)``, ``hit (H, W)``, ``surface_id (H, W)``
+        (``toolkit.bake.passes.ProjectorBake``), any resolutions.
+    falloff : float in [0, 0.5]
+        Width of the smooth ramp toward a border, as a fraction of the picture's shorter side
+        (0 = hard edges).
+    gamma : float
+        Signal-space exponent: ``signal = weight ** (1 / gamma)``.
+
+    Returns
+    -------
+    weights : list of (H, W) float64 linear weights (0 where unlit)
+    signal : list of (H, W) float64 ``weights ** (1 / gamma)``
+    overlap : list of (H, W) bool, pixels also lit by another projector
+    """
+    COUNTERS["blend"] += 1
+    edges = [EdgeFunction(b.hit, falloff) for b in bakes]
+    locators = [CoverageLocator(b.world_position, b.hit, b.surface_id) for b in bakes]
+    weights, signal, overlap = [], [], []
+    for i, b in enumerate(bakes):
+        pts = b.world_position[b.hit]
+        sid = b.surface_id[b.hit]
+        own = edges[i].at_pixels()[b.hit]
+        total = own.copy()
+        ov = np.zeros(pts.shape[0], dtype=bool)
+        for j, loc in enumerate(locators):
+            if j == i:
+                continue
+            u, v, found = loc.locate(pts, sid)
+            ej = np.where(found, edges[j](u, v), 0.0)
+            total += ej
+            ov |= ej > 0
+        wi = np.zeros(b.hit.shape)
+        wi[b.hit] = own / total
+        o = np.zeros(b.hit.shape, dtype=bool)
+        o[b.hit] = ov
+        weights.append(wi)
+        signal.append(np.where(b.hit, wi ** (1.0 / gamma), 0.0))
+        overlap.append(o)
+    return weights, signal, overlap
+
+
+def sample_weight(weights: np.ndarray, bake, points: np.ndarray, surface_id=None):
+    """Weight of a projector at surface points (bilinear in its weight map); 0 where it does not light them."""
+    loc = CoverageLocator(bake.world_position, bake.hit, bake.surface_id)
+    u, v, found = loc.locate(points, surface_id)
+    return np.where(found, _bilinear(weights, u, v), 0.0), found
