@@ -1,0 +1,148 @@
+// Fragment evaluation on the visual sphere [F (1)-(18)]; numpy twin: toolkit/raster/fragments.py.
+// Primitive record: PRIM_NQ vec4 (layout: toolkit/raster/gl_buffers.py pack_primitives).
+#include "raster/steps.glsl"
+#include "shading/texture.glsl"
+#include "shading/lighting.glsl"
+#ifndef MITER
+#define MITER 1
+#endif
+#ifndef GUARD_PX
+#define GUARD_PX 3.0
+#endif
+#define PRIM_NQ 16
+#define FLAG_NORMAL 1
+#define FLAG_TEXTURE 2
+#define FLAG_BUMP 4
+layout(std430, binding = 2) readonly buffer Prims { vec4 prim[]; };
+
+// mask in [0, 1]; inside: the pixel centre passes every test; r: distance; bary: (b_A, b_B, b_C)
+float vs_fragment(int p, vec3 G, vec3 dx, vec3 dy, float delta, out bool inside, out float r, out vec3 bary) {
+    int b = p * PRIM_NQ;
+    vec4 q0 = prim[b];
+    inside = false;
+    r = 0.0;
+    bary = vec3(0.0);
+    float gc = dot(G, q0.xyz) - q0.w;
+    float gcx = dot(dx, q0.xyz), gcy = dot(dy, q0.xyz);
+    vec4 q4 = prim[b + 4];
+    int kind = int(q4.w);
+    if (kind == 0) {
+#if MITER
+        float m = vs_edge_step(gc, gcx, gcy, delta, true);
+        if (m <= 0.0) return 0.0;
+#else
+        if (gc < -GUARD_PX * sqrt(gcx * gcx + gcy * gcy)) return 0.0;
+        float m = 1.0;
+#endif
+        vec4 q1 = prim[b + 1], q2 = prim[b + 2], q3 = prim[b + 3];
+        float g1 = dot(G, q1.xyz), g2 = dot(G, q2.xyz), g3 = dot(G, q3.xyz);
+        m = min(m, vs_edge_step(g1, dot(dx, q1.xyz), dot(dy, q1.xyz), delta, vs_tie_break(q1.xyz)));
+        m = min(m, vs_edge_step(g2, dot(dx, q2.xyz), dot(dy, q2.xyz), delta, vs_tie_break(q2.xyz)));
+        m = min(m, vs_edge_step(g3, dot(dx, q3.xyz), dot(dy, q3.xyz), delta, vs_tie_break(q3.xyz)));
+        if (m <= 0.0) return 0.0;
+        inside = g1 >= 0.0 && g2 >= 0.0 && g3 >= 0.0;
+        vec3 e = vec3(g1 * q1.w, g2 * q2.w, g3 * q3.w);
+        float se = e.x + e.y + e.z;
+        r = se > 0.0 ? q4.x / se : q4.z;
+        r = clamp(r, q4.y, q4.z);
+        vec3 bb = max(vec3(e.y, e.z, e.x), vec3(0.0));
+        float sb = bb.x + bb.y + bb.z;
+        bary = sb > 0.0 ? bb / sb : vec3(1.0 / 3.0);
+        return m;
+    }
+    vec4 q5 = prim[b + 5];
+    if (kind == 1) {
+        vec4 q1 = prim[b + 1];
+        float g = dot(G, q1.xyz);
+        float gx = dot(dx, q1.xyz), gy = dot(dy, q1.xyz);
+        float half_w = 0.5 * q5.y;
+#if STEP == 2
+        float w = delta > 0.0 ? 1.0 / delta : 0.0;
+#else
+        float w = vs_ramp_width(gx, gy);
+#endif
+        float d = w > 0.0 ? abs(g) / w : 1e30;
+#if STEP == 0
+        float prof = d < half_w ? 1.0 : 0.0;
+#else
+        float prof = clamp(half_w + 0.5 - d, 0.0, 1.0);
+#endif
+        float seg = vs_edge_step(gc, gcx, gcy, delta, true);
+        float m = min(prof, seg);
+        if (m <= 0.0) return 0.0;
+        inside = d <= half_w && gc >= 0.0;
+        vec3 A = prim[b + 6].xyz, B = prim[b + 7].xyz;
+        vec3 Gp = G - g * q1.xyz;
+        float den = dot(cross(Gp, B - A), q1.xyz);
+        r = den > 0.0 ? q1.w / den : q4.z;
+        r = clamp(r, q4.y, q4.z);
+        return m;
+    }
+    // particle
+    bool eye_in = q0.w <= -1.0;
+    float m = eye_in ? 1.0 : vs_edge_step(gc, gcx, gcy, delta, true);
+    if (m <= 0.0) return 0.0;
+    inside = eye_in || gc >= 0.0;
+    vec3 P = prim[b + 6].xyz;
+    float rad = q5.z;
+    float gp = dot(G, P);
+    float disc = max(gp * gp - dot(P, P) + rad * rad, 0.0);
+    r = eye_in ? gp + sqrt(disc) : gp - sqrt(disc);
+    r = clamp(r, q4.y, q4.z);
+    return m;
+}
+
+// colour (base, before per-pixel lighting) and normal of a fragment; only what the flags ask for
+void vs_fragment_attrs(int p, vec3 G, float r, vec3 bary, out vec3 color, out vec3 normal) {
+    int b = p * PRIM_NQ;
+    int kind = int(prim[b + 4].w);
+    vec4 q5 = prim[b + 5];
+    int flags = int(q5.w);
+    int mi = int(prim[b + 6].w);
+    vec4 c0 = prim[b + 8], c1 = prim[b + 9], c2 = prim[b + 10];
+    normal = vec3(0.0);
+    if (kind == 0) {
+        color = bary.x * c0.xyz + bary.y * c1.xyz + bary.z * c2.xyz;
+        if ((flags & (FLAG_TEXTURE | FLAG_NORMAL)) == 0) return;
+        vec4 n0 = prim[b + 11], n1 = prim[b + 12], n2 = prim[b + 13];
+        vec2 uv = bary.x * vec2(c0.w, c1.w) + bary.y * vec2(c2.w, n0.w) + bary.z * vec2(n1.w, n2.w);
+        if ((flags & FLAG_TEXTURE) != 0) {
+            ivec4 t = floatBitsToInt(mat[mi * MAT_NQ + 3]);
+            color *= vs_sample_bilinear(t.x, t.y, t.z, t.w, uv, true);
+        }
+        if ((flags & FLAG_NORMAL) != 0) {
+            vec3 nrm = bary.x * n0.xyz + bary.y * n1.xyz + bary.z * n2.xyz;
+            if ((flags & FLAG_BUMP) != 0) {
+                ivec4 bt = floatBitsToInt(mat[mi * MAT_NQ + 4]);
+                float scale = mat[mi * MAT_NQ + 2].w;
+                vec2 f = vs_texture_gradient(bt.x, bt.y, bt.z, uv) * scale;
+                vec3 pu = prim[b + 14].xyz, pv = prim[b + 15].xyz;
+                vec3 pn = cross(pu, pv);
+                float sgn = dot(pn, nrm) < 0.0 ? -1.0 : 1.0;
+                vec3 Nn = sgn * nrm * length(pn) / max(length(nrm), 1e-30);
+                float ln = length(Nn);
+                ln = ln > 0.0 ? ln : 1.0;
+                nrm = sgn * (Nn + (f.x * cross(Nn, pv) + f.y * cross(pu, Nn)) / ln);
+            }
+            float l = length(nrm);
+            normal = l > 0.0 ? nrm / l : nrm;
+        }
+        return;
+    }
+    color = c0.xyz;
+    if (kind == 2) {
+        vec3 P = prim[b + 6].xyz;
+        float rad = q5.z;
+        if ((flags & FLAG_TEXTURE) != 0) {
+            float lp = length(P);
+            vec2 uv = vec2(dot(G, prim[b + 1].xyz), dot(G, prim[b + 2].xyz)) * (lp / (2.0 * rad)) + 0.5;
+            ivec4 t = floatBitsToInt(mat[mi * MAT_NQ + 3]);
+            color *= vs_sample_bilinear(t.x, t.y, t.z, t.w, clamp(uv, 0.0, 1.0), false);
+        }
+        if ((flags & FLAG_NORMAL) != 0) {
+            vec3 nrm = (r * G - P) / rad;
+            float l = length(nrm);
+            normal = l > 0.0 ? nrm / l : nrm;
+        }
+    }
+}

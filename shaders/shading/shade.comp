@@ -1,0 +1,24 @@
+#version 430
+// Deferred per-pixel lighting of Phong-shaded materials after the hidden-surface pass.
+#include "raster/fragment.glsl"
+layout(local_size_x = 256) in;
+layout(std430, binding = 0) readonly buffer MapBuf { vec4 map_px[]; };
+layout(std430, binding = 7) buffer Out { vec4 outbuf[]; };
+layout(std430, binding = 8) readonly buffer OutN { vec4 outnrm[]; };
+uniform int n_pixels;
+uniform int n_lights;
+uniform vec3 ambient;
+
+void main() {
+    int i = int(gl_GlobalInvocationID.x);
+    if (i >= n_pixels) return;
+    vec4 o0 = outbuf[2 * i], o1 = outbuf[2 * i + 1];
+    int id = int(o1.y);
+    if (id < 0 || o0.w <= 0.0) return;
+    int flags = int(prim[id * PRIM_NQ + 5].w);
+    if ((flags & FLAG_NORMAL) == 0) return;
+    int mi = int(prim[id * PRIM_NQ + 6].w);
+    vec3 P = o1.x * map_px[i].xyz;
+    vec3 base = o0.xyz / o0.w;
+    outbuf[2 * i] = vec4(vs_shade(mi, base, outnrm[i].xyz, P, ambient, n_lights) * o0.w, o0.w);
+}

@@ -1,0 +1,181 @@
+"""Fragment evaluation of the float64 reference: masks, distance, barycentrics, attributes [F (1)-(18)].
+
+Works on flat lists of (primitive, pixel) pairs so that every hidden-surface mode is a vectorised
+reduction afterwards. The GLSL twin is ``shaders/raster/fragment.glsl``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from toolkit.raster.primitives import FLAG_BUMP, FLAG_NORMAL, FLAG_TEXTURE, LINE, PARTICLE, TRI
+from toolkit.raster.steps import STEPS, ramp_width, tie_break
+from toolkit.shading.lighting import bump_normal
+from toolkit.shading.textures import sample_bilinear, texture_gradient
+
+GUARD_PX = 3.0  # how far (pixels) outside its bounding cap a triangle without the miter test may reach
+
+
+def edge_step(g, gx, gy, delta, step: str, ramp: str, tie=None):
+    """One sphere test's step: ``bstep`` (``g > 0``, ``g == 0`` decided by ``tie``), ``pstep`` (ramp
+    ``w`` from ``gx, gy``) or ``gpstep`` (ramp ``1/delta``)."""
+    if step == "bstep":
+        out = g > 0
+        if tie is not None:
+            out = out | ((g == 0) & tie)
+        return out.astype(np.float64)
+    if step == "pstep":
+        w = ramp_width(gx, gy, ramp)
+        ok = w > 0
+        return np.where(ok, np.clip(g / np.where(ok, w, 1.0) + 0.5, 0.0, 1.0), (g > 0).astype(np.float64))
+    if step == "gpstep":
+        return np.clip(delta * g + 0.5, 0.0, 1.0)
+    raise ValueError(f"step {step!r} (allowed: {', '.join(STEPS)})")
+
+
+def evaluate(prims, pi, G, dgx, dgy, delta, *, step="pstep", ramp="grad", miter=True, materials=None):
+    """Evaluate pairs: primitive ``pi (n,)`` at pixel data ``G, dgx, dgy (n, 3)``, ``delta (n,)``.
+
+    Returns a dict of ``(n, ...)`` float64 arrays: ``mask`` (coverage in [0, 1]), ``inside`` (bool, the
+    pixel centre passes every test), ``r`` (distance, metres), ``bary (n, 3)`` (triangles; lines and
+    particles: zeros), ``color (n, 3)``, ``normal (n, 3)`` (zeros where no material asks for one).
+    """
+    n = len(pi)
+    kind = prims.kind[pi]
+    cap = prims.cap[pi]
+    out = dict(mask=np.zeros(n), inside=np.zeros(n, bool), r=np.zeros(n), bary=np.zeros((n, 3)),
+               color=np.zeros((n, 3)), normal=np.zeros((n, 3)))
+
+    def dot(a, b):
+        return np.einsum("ij,ij->i", a, b)
+
+    gc = dot(G, cap[:, :3]) - cap[:, 3]
+    gcx, gcy = dot(dgx, cap[:, :3]), dot(dgy, cap[:, :3])
+
+    t = kind == TRI
+    if np.any(t):
+        idx = np.nonzero(t)[0]
+        nn = prims.n[pi[idx]]
+        Gi, gxi, gyi, di = G[idx], dgx[idx], dgy[idx], delta[idx]
+        m = np.ones(len(idx))
+        ins = np.ones(len(idx), bool)
+        gs = []
+        for k in range(3):
+            g = dot(Gi, nn[:, k])
+            gs.append(g)
+            m = np.minimum(m, edge_step(g, dot(gxi, nn[:, k]), dot(gyi, nn[:, k]), di, step, ramp, tie_break(nn[:, k])))
+            ins &= g >= 0
+        if miter:
+            m = np.minimum(m, edge_step(gc[idx], gcx[idx], gcy[idx], di, step, ramp,
+                                        np.ones(len(idx), bool)))
+        else:
+            # without the miter test the corner spikes of pstep/gpstep are clipped GUARD pixels out
+            wc = np.sqrt(gcx[idx] ** 2 + gcy[idx] ** 2)
+            m = np.where(gc[idx] >= -GUARD_PX * wc, m, 0.0)
+        el = prims.elen[pi[idx]]
+        e = np.stack(gs, axis=1) * el  # e_1 = G.(AxB), e_2 = G.(BxC), e_3 = G.(CxA)
+        se = e.sum(axis=1)
+        pos = se > 0
+        r = np.where(pos, prims.det[pi[idx]] / np.where(pos, se, 1.0), prims.rmax[pi[idx]])
+        r = np.clip(r, prims.rmin[pi[idx]], prims.rmax[pi[idx]])
+        b = np.stack([e[:, 1], e[:, 2], e[:, 0]], axis=1)  # (b_A, b_B, b_C)
+        b = np.clip(b, 0.0, None)
+        sb = b.sum(axis=1)
+        b = np.where((sb > 0)[:, None], b / np.where(sb > 0, sb, 1.0)[:, None], 1.0 / 3.0)
+        out["mask"][idx], out["inside"][idx], out["r"][idx], out["bary"][idx] = m, ins, r, b
+        out["color"][idx] = np.einsum("ij,ijk->ik", b, prims.color[pi[idx]])
+        fl = prims.flags[pi[idx]]
+        if np.any(fl & FLAG_TEXTURE) and materials is not None:
+            uv = np.einsum("ij,ijk->ik", b, prims.uv[pi[idx]])
+            tex_sel = (fl & FLAG_TEXTURE) != 0
+            mats = prims.material[pi[idx]]
+            for mi in np.unique(mats[tex_sel]):
+                s = tex_sel & (mats == mi)
+                out["color"][idx[s]] *= sample_bilinear(materials[mi].texture, uv[s])
+        nsel = (fl & FLAG_NORMAL) != 0
+        if np.any(nsel):
+            nrm = np.einsum("ij,ijk->ik", b[nsel], prims.normal[pi[idx[nsel]]])
+            bsel = (fl[nsel] & FLAG_BUMP) != 0
+            if np.any(bsel) and materials is not None:
+                uv = np.einsum("ij,ijk->ik", b[nsel][bsel], prims.uv[pi[idx[nsel][bsel]]])
+                tan = prims.tangent[pi[idx[nsel][bsel]]]
+                mats = prims.material[pi[idx[nsel][bsel]]]
+                fu = np.zeros(len(uv))
+                fv = np.zeros(len(uv))
+                for mi in np.unique(mats):
+                    s = mats == mi
+                    fu[s], fv[s] = texture_gradient(materials[mi].bump, uv[s])
+                    fu[s] *= materials[mi].bump_scale
+                    fv[s] *= materials[mi].bump_scale
+                nb = nrm[bsel]
+                # orient N = P_u x P_v like the interpolated normal
+                pn = np.cross(tan[:, 0], tan[:, 1])
+                sgn = np.where(np.einsum("ij,ij->i", pn, nb) < 0, -1.0, 1.0)[:, None]
+                nrm[bsel] = sgn * bump_normal(sgn * nb * np.linalg.norm(pn, axis=-1, keepdims=True)
+                                              / np.maximum(np.linalg.norm(nb, axis=-1, keepdims=True), 1e-300),
+                                              tan[:, 0], tan[:, 1], fu, fv)
+            ln = np.linalg.norm(nrm, axis=-1, keepdims=True)
+            out["normal"][idx[nsel]] = nrm / np.where(ln > 0, ln, 1.0)
+
+    li = kind == LINE
+    if np.any(li):
+        idx = np.nonzero(li)[0]
+        nrm = prims.n[pi[idx], 0]
+        g = dot(G[idx], nrm)
+        gx, gy = dot(dgx[idx], nrm), dot(dgy[idx], nrm)
+        half = 0.5 * prims.width[pi[idx]]
+        if step == "gpstep":
+            w = np.where(delta[idx] > 0, 1.0 / np.where(delta[idx] > 0, delta[idx], 1.0), 0.0)
+        else:
+            w = ramp_width(gx, gy, ramp)
+        okw = w > 0
+        d = np.where(okw, np.abs(g) / np.where(okw, w, 1.0), np.inf)  # distance in pixels
+        if step == "bstep":
+            prof = (d < half).astype(np.float64)
+        else:
+            prof = np.clip(half + 0.5 - d, 0.0, 1.0)
+        seg = edge_step(gc[idx], gcx[idx], gcy[idx], delta[idx], step, ramp, np.ones(len(idx), bool))
+        out["mask"][idx] = np.minimum(prof, seg)
+        out["inside"][idx] = (d <= half) & (gc[idx] >= 0)
+        # distance to the point of the line seen along G projected into the line's plane
+        A, Bm = prims.pos[pi[idx], 0], prims.pos[pi[idx], 1]
+        Gp = G[idx] - g[:, None] * nrm
+        den = dot(np.cross(Gp, Bm - A), nrm)
+        num = prims.elen[pi[idx], 0]
+        okd = den > 0
+        r = np.where(okd, num / np.where(okd, den, 1.0), prims.rmax[pi[idx]])
+        out["r"][idx] = np.clip(r, prims.rmin[pi[idx]], prims.rmax[pi[idx]])
+        out["color"][idx] = prims.color[pi[idx], 0]
+
+    pa = kind == PARTICLE
+    if np.any(pa):
+        idx = np.nonzero(pa)[0]
+        eye_in = cap[idx, 3] <= -1.0
+        m = edge_step(gc[idx], gcx[idx], gcy[idx], delta[idx], step, ramp, np.ones(len(idx), bool))
+        out["mask"][idx] = np.where(eye_in, 1.0, m)
+        out["inside"][idx] = eye_in | (gc[idx] >= 0)
+        Pc = prims.pos[pi[idx], 0]
+        rad = prims.radius[pi[idx]]
+        gp = dot(G[idx], Pc)
+        disc = np.maximum(gp * gp - dot(Pc, Pc) + rad * rad, 0.0)
+        r = np.where(eye_in, gp + np.sqrt(disc), gp - np.sqrt(disc))
+        r = np.clip(r, prims.rmin[pi[idx]], prims.rmax[pi[idx]])
+        out["r"][idx] = r
+        col = prims.color[pi[idx], 0].copy()
+        fl = prims.flags[pi[idx]]
+        if np.any(fl & FLAG_TEXTURE) and materials is not None:
+            lp = np.linalg.norm(Pc, axis=-1)
+            xh, yh = prims.n[pi[idx], 0], prims.n[pi[idx], 1]
+            uv = np.stack([dot(G[idx], xh), dot(G[idx], yh)], 1) * (lp / (2.0 * rad))[:, None] + 0.5
+            mats = prims.material[pi[idx]]
+            for mi in np.unique(mats[(fl & FLAG_TEXTURE) != 0]):
+                s = ((fl & FLAG_TEXTURE) != 0) & (mats == mi)
+                col[s] *= sample_bilinear(materials[mi].texture, np.clip(uv[s], 0.0, 1.0), wrap=False)
+        out["color"][idx] = col
+        nsel = (fl & FLAG_NORMAL) != 0
+        if np.any(nsel):
+            nrm = r[nsel, None] * G[idx[nsel]] - Pc[nsel]
+            nrm = nrm / rad[nsel, None]
+            ln = np.linalg.norm(nrm, axis=-1, keepdims=True)
+            out["normal"][idx[nsel]] = nrm / np.where(ln > 0, ln, 1.0)
+    return out

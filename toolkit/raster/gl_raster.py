@@ -1,0 +1,285 @@
+"""The GL rasterizer: moderngl compute shaders with two-level tile binning.
+
+Per map (once, :class:`Rasterizer`): the directions are uploaded, ``map_prep.comp`` computes the
+derivative textures and gpstep's delta on the GPU, and the tiles' bounding cones (fine tiles of
+``tile`` pixels and coarse tiles of ``tile * coarse`` pixels) are computed in numpy.
+
+Per frame (:meth:`Rasterizer.render`):
+
+1. float64 setup on the CPU (:func:`toolkit.raster.primitives.build_primitives`, eye subtracted in
+   float64, sorted front to back), packed to float32 and uploaded;
+2. ``bin_coarse.comp``: one workgroup per coarse tile walks the primitives and appends those whose
+   bounding cap meets the tile's cone, order preserved;
+3. ``raster.comp``: one workgroup per fine tile walks its coarse tile's list, keeps the primitives
+   whose cap meets the fine tile's cone (ordered workgroup compaction) and evaluates only those per
+   pixel, so the cost follows the covered pixels; front-to-back mode stops a tile once every pixel
+   is fully covered;
+4. ``shade.comp``: per-pixel lighting of Phong-shaded materials.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from toolkit.errors import InputError
+from toolkit.gl import load_shader
+from toolkit.raster.binning import tile_cones
+from toolkit.raster.primitives import build_primitives
+from toolkit.raster.reference import check_options
+from toolkit.raster.result import RasterResult
+from toolkit.raster.steps import map_derivatives
+from toolkit.shading.lighting import LIGHT_CODES, REFLECTION_CODES
+
+PRIM_NQ = 16
+STEP_CODES = {"bstep": 0, "pstep": 1, "gpstep": 2}
+HSR_CODES = {"depth": 0, "front-to-back": 1, "sum": 2}
+RAMP_CODES = {"grad": 0, "fwidth": 1}
+
+
+def pack_primitives(prims) -> np.ndarray:
+    """``(P, 16, 4) float32`` records read by ``shaders/raster/fragment.glsl`` (layout there)."""
+    P = len(prims)
+    q = np.zeros((P, PRIM_NQ, 4), dtype=np.float64)
+    q[:, 0] = prims.cap
+    for k in range(3):
+        q[:, 1 + k, :3] = prims.n[:, k]
+        q[:, 1 + k, 3] = prims.elen[:, k]
+    q[:, 4] = np.stack([prims.det, prims.rmin, prims.rmax, prims.kind], axis=1)
+    q[:, 5, 0] = np.arccos(np.clip(prims.cap[:, 3], -1.0, 1.0))
+    q[:, 5, 1] = prims.width
+    q[:, 5, 2] = prims.radius
+    q[:, 5, 3] = prims.flags
+    q[:, 6, :3], q[:, 6, 3] = prims.pos[:, 0], prims.material
+    q[:, 7, :3] = prims.pos[:, 1]
+    uvf = prims.uv.reshape(P, 6)
+    for k in range(3):
+        q[:, 8 + k, :3] = prims.color[:, k]
+        q[:, 11 + k, :3] = prims.normal[:, k]
+    q[:, 8:14, 3] = uvf
+    q[:, 14, :3] = prims.tangent[:, 0]
+    q[:, 15, :3] = prims.tangent[:, 1]
+    return q.astype(np.float32)
+
+
+def pack_materials(materials) -> tuple[np.ndarray, np.ndarray]:
+    """``(M, 5, 4) float32`` material records and the concatenated float32 texture data."""
+    recs = np.zeros((max(len(materials), 1), 5, 4), dtype=np.float32)
+    ints = recs.view(np.int32)
+    data = [np.zeros(1, np.float32)]
+    off = 1
+    for i, m in enumerate(materials):
+        recs[i, 0, :3], recs[i, 0, 3] = m.ka, m.shininess
+        recs[i, 1, :3], recs[i, 1, 3] = m.kd, REFLECTION_CODES[m.reflection]
+        recs[i, 2, :3], recs[i, 2, 3] = m.ks, m.bump_scale
+        for row, tex in ((3, m.texture), (4, m.bump)):
+            if tex is None:
+                continue
+            t = np.asarray(tex, dtype=np.float32)
+            ch = 1 if t.ndim == 2 else t.shape[2]
+            if ch not in (1, 3):
+                raise InputError(f"material {i}: texture has {ch} channels (allowed: 1 or 3)")
+            ints[i, row] = (off, t.shape[1], t.shape[0], ch)
+            data.append(t.ravel())
+            off += t.size
+    return recs, np.concatenate(data)
+
+
+def pack_lights(lights, eye) -> np.ndarray:
+    """``(L, 3, 4) float32`` light records, positions relative to the eye (subtracted in float64)."""
+    recs = np.zeros((max(len(lights), 1), 3, 4), dtype=np.float64)
+    for i, li in enumerate(lights):
+        d = np.asarray(li.direction, dtype=np.float64)
+        d = d / max(np.linalg.norm(d), 1e-300)
+        recs[i, 0, :3], recs[i, 0, 3] = np.asarray(li.position, dtype=np.float64) - eye, LIGHT_CODES[li.kind]
+        recs[i, 1, :3], recs[i, 1, 3] = d, np.cos(np.radians(li.outer_deg))
+        recs[i, 2, :3], recs[i, 2, 3] = li.color, np.cos(np.radians(li.inner_deg))
+    return recs.astype(np.float32)
+
+
+class Rasterizer:
+    """A GL rasterizer bound to one perspective map.
+
+    Parameters
+    ----------
+    ctx : moderngl.Context
+        GL 4.3+ context, owned by the caller.
+    dirs : (H, W, 3) float
+        Unit directions in the scene's frame.
+    valid : (H, W) bool
+    tile : int
+        Fine tile size in pixels (8 or 16; a workgroup has ``tile * tile`` invocations).
+    coarse : int
+        Fine tiles per coarse tile along each axis.
+    delta_kind : {"eq3a", "grad"}
+        Definition of gpstep's delta texture.
+    """
+
+    def __init__(self, ctx, dirs, valid, tile: int = 16, *, coarse: int = 8, delta_kind: str = "eq3a"):
+        dirs = np.asarray(dirs, dtype=np.float64)
+        valid = np.asarray(valid, dtype=bool)
+        if dirs.ndim != 3 or dirs.shape[2] != 3 or valid.shape != dirs.shape[:2]:
+            raise InputError(f"perspective map: dirs {dirs.shape} and valid {valid.shape} (expected (H, W, 3) and (H, W))")
+        if tile not in (4, 8, 16):
+            raise InputError(f"tile {tile} (allowed: 4, 8, 16)")
+        if delta_kind not in ("eq3a", "grad"):
+            raise InputError(f"delta_kind {delta_kind!r} (allowed: eq3a, grad)")
+        dirs = np.where(valid[..., None] & np.isfinite(dirs), dirs, 0.0)
+        self.ctx = ctx
+        self.H, self.W = valid.shape
+        self.tile, self.coarse = tile, coarse
+        self.dirs, self.valid = dirs, valid
+        self._programs: dict = {}
+        mp = np.concatenate([dirs, valid[..., None].astype(np.float64)], axis=-1).astype(np.float32)
+        self.map_buf = ctx.buffer(mp.tobytes())
+        self.deriv_buf = ctx.buffer(reserve=self.H * self.W * 32)
+        prep = load_shader(ctx, "raster/map_prep.comp", {"DELTA_KIND": 0 if delta_kind == "eq3a" else 1})
+        self.map_buf.bind_to_storage_buffer(0)
+        self.deriv_buf.bind_to_storage_buffer(1)
+        prep["size"] = (self.W, self.H)
+        prep.run(-(-self.W // 16), -(-self.H // 16))
+        ctx.memory_barrier()
+        prep.release()
+        dgx, dgy = map_derivatives(dirs, valid)
+        fine = tile_cones(dirs, valid, tile, dgx, dgy)
+        crs = tile_cones(dirs, valid, tile * coarse, dgx, dgy)
+        self.tiles_y, self.tiles_x = fine.shape[:2]
+        self.coarse_y, self.coarse_x = crs.shape[:2]
+        self.tile_buf = ctx.buffer(fine.astype(np.float32).tobytes())
+        self.coarse_buf = ctx.buffer(crs.astype(np.float32).tobytes())
+        self.n_coarse = self.coarse_x * self.coarse_y
+        self.counts_buf = ctx.buffer(reserve=4 * self.n_coarse)
+        self.out_buf = ctx.buffer(reserve=self.H * self.W * 32)
+        self.nrm_buf = ctx.buffer(reserve=self.H * self.W * 16)
+        self._bufs: dict = {}
+
+    def derivatives(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The GPU-computed ``dG/dx (H, W, 3)``, ``dG/dy (H, W, 3)`` and delta ``(H, W)`` (float32)."""
+        d = np.frombuffer(self.deriv_buf.read(), dtype=np.float32).reshape(self.H, self.W, 2, 4)
+        return d[..., 0, :3].copy(), d[..., 1, :3].copy(), d[..., 0, 3].copy()
+
+    def _program(self, name, defines):
+        key = (name, tuple(sorted(defines.items())))
+        if key not in self._programs:
+            self._programs[key] = load_shader(self.ctx, name, defines)
+        return self._programs[key]
+
+    def _buffer(self, name, data: np.ndarray):
+        raw = np.ascontiguousarray(data).tobytes()
+        if len(raw) == 0:
+            raw = bytes(16)
+        buf = self._bufs.get(name)
+        if buf is None or buf.size < len(raw):
+            if buf is not None:
+                buf.release()
+            buf = self.ctx.buffer(reserve=max(len(raw), 16))
+            self._bufs[name] = buf
+        buf.write(raw)
+        return buf
+
+    def _reserve(self, name, nbytes):
+        buf = self._bufs.get(name)
+        if buf is None or buf.size < nbytes:
+            if buf is not None:
+                buf.release()
+            buf = self.ctx.buffer(reserve=max(nbytes, 16))
+            self._bufs[name] = buf
+        return buf
+
+    def render(self, scene, eye, step: str = "pstep", hsr: str = "depth", *, ramp: str = "grad",
+               miter: bool = True, cull_back: bool = False, readback: bool = True) -> RasterResult:
+        """Rasterize one frame of ``scene`` seen from ``eye (3,)`` (world metres).
+
+        Returns a :class:`RasterResult` (float32 arrays; ``prims`` the frame's primitives) with
+        ``timings_ms`` = ``setup``, ``upload``, ``gpu`` (binning + raster + shading, finished) and
+        ``readback``. ``readback=False`` leaves the arrays empty (for timing the GPU work).
+        """
+        check_options(step, hsr, ramp)
+        ctx = self.ctx
+        t0 = time.perf_counter()
+        eye = np.asarray(eye, dtype=np.float64).reshape(3)
+        prims = build_primitives(scene, eye, cull_back=cull_back)
+        P = len(prims)
+        rec = pack_primitives(prims)
+        mats, texdata = pack_materials(scene.materials)
+        lights = pack_lights(scene.lights, eye)
+        t1 = time.perf_counter()
+        prim_buf = self._buffer("prims", rec)
+        mat_buf = self._buffer("mats", mats)
+        tex_buf = self._buffer("tex", texdata)
+        light_buf = self._buffer("lights", lights)
+        capacity = max(P, 1)
+        lists_buf = self._reserve("lists", 4 * capacity * self.n_coarse)
+        t2 = time.perf_counter()
+        for b, buf in ((0, self.map_buf), (1, self.deriv_buf), (2, prim_buf), (3, self.tile_buf),
+                       (4, self.coarse_buf), (5, lists_buf), (6, self.counts_buf), (7, self.out_buf),
+                       (8, self.nrm_buf), (9, tex_buf), (10, mat_buf), (11, light_buf)):
+            buf.bind_to_storage_buffer(b)
+        defines = {"STEP": STEP_CODES[step], "RAMP": RAMP_CODES[ramp], "MITER": int(bool(miter)),
+                   "HSR": HSR_CODES[hsr], "TILE": self.tile, "CT": self.coarse, "NT": self.tile * self.tile}
+        binp = self._program("raster/bin_coarse.comp", {})
+        rast = self._program("raster/raster.comp", defines)
+        _set(binp, "n_prims", P)
+        _set(binp, "capacity", capacity)
+        binp.run(self.n_coarse)
+        ctx.memory_barrier()
+        _set(rast, "size", (self.W, self.H))
+        _set(rast, "tiles_x", self.tiles_x)
+        _set(rast, "coarse_x", self.coarse_x)
+        _set(rast, "capacity", capacity)
+        rast.run(self.tiles_x, self.tiles_y)
+        ctx.memory_barrier()
+        if any(m.shading == "phong" for m in scene.materials):
+            shp = self._program("shading/shade.comp", {})
+            _set(shp, "n_pixels", self.W * self.H)
+            _set(shp, "n_lights", len(scene.lights))
+            _set(shp, "ambient", tuple(float(a) for a in scene.ambient))
+            shp.run(-(-self.W * self.H // 256))
+            ctx.memory_barrier()
+        ctx.finish()
+        t3 = time.perf_counter()
+        timings = {"setup": 1e3 * (t1 - t0), "upload": 1e3 * (t2 - t1), "gpu": 1e3 * (t3 - t2)}
+        if not readback:
+            timings["readback"] = 0.0
+            return RasterResult(np.zeros((0, 0, 3)), np.zeros((0, 0)), np.zeros((0, 0)), prims=prims,
+                                timings_ms=timings)
+        out = np.frombuffer(self.out_buf.read(), dtype=np.float32).reshape(self.H, self.W, 2, 4)
+        color = out[..., 0, :3].copy()
+        cov = out[..., 0, 3].copy()
+        depth = out[..., 1, 0].copy()
+        pid = out[..., 1, 1].astype(np.int64)
+        bary = np.stack([out[..., 1, 2], out[..., 1, 3], 1.0 - out[..., 1, 2] - out[..., 1, 3]], axis=-1)
+        bary = np.where((pid >= 0)[..., None], bary, 0.0).astype(np.float32)
+        timings["readback"] = 1e3 * (time.perf_counter() - t3)
+        return RasterResult(color=color, coverage=cov, depth=depth, prim_id=pid, bary=bary, prims=prims,
+                            timings_ms=timings)
+
+    def release(self) -> None:
+        for b in [self.map_buf, self.deriv_buf, self.tile_buf, self.coarse_buf, self.counts_buf, self.out_buf,
+                  self.nrm_buf, *self._bufs.values()]:
+            b.release()
+        for p in self._programs.values():
+            p.release()
+        self._bufs.clear()
+        self._programs.clear()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.release()
+
+
+def _set(prog, name, value):
+    try:
+        prog[name] = value
+    except KeyError:  # optimized out by the compiler
+        pass
+
+
+def rasterize(ctx, scene, dirs, valid, eye, *, step: str = "pstep", hsr: str = "depth", tile: int = 16,
+              ramp: str = "grad", miter: bool = True, cull_back: bool = False) -> RasterResult:
+    """One-shot :class:`Rasterizer` (uploads the map, renders one frame, releases)."""
+    with Rasterizer(ctx, dirs, valid, tile=tile) as r:
+        return r.render(scene, eye, step, hsr, ramp=ramp, miter=miter, cull_back=cull_back)

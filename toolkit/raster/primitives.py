@@ -1,0 +1,279 @@
+"""Per-primitive setup in float64 [F (1), (4)-(9), (13), (16)].
+
+Every vertex is moved into the eye's frame (``V - eye``) in float64 before anything else, so world
+coordinates far from the origin lose nothing; only these eye-relative quantities go to float32.
+
+Triangle ``A, B, C`` (eye-relative):
+
+- winding: ``det[A, B, C] = A . (B x C)``; for ``det < 0`` the three tests would select the antipodal
+  ghost triangle, so B and C (and their attributes) are swapped: every triangle is drawn two-sided with
+  ``det > 0`` (or culled with ``cull_back``); ``|det[A^, B^, C^]| <= 1e-12`` (the eye in the plane,
+  an edge-on triangle of zero solid angle) is culled, as is a vertex at the eye;
+- edge normals ``n_1 = (A x B)^, n_2 = (B x C)^, n_3 = (C x A)^`` and their lengths ``l_i = |.|``:
+  two triangles sharing an edge compute ``A x B`` and ``B x A`` from the same float64 numbers, so their
+  edge values are exactly negated (watertight);
+- miter / bounding cap (4)-(5): the smallest circle around ``A^, B^, C^``, centre ``S``; the cap is
+  ``G . S^ >= |S|``;
+- fragment data: with ``e_i = G . (edge cross products)``, ``G . N' = sum(e_i)`` where
+  ``N' = A x B + B x C + C x A`` (the plane normal towards the eye's far side), ``A . N' = det``, so the
+  distance is ``r = det / sum(e_i)`` and the barycentrics are ``(b_A, b_B, b_C) = (e_2, e_3, e_1) / sum(e)``.
+  ``r`` is clamped to ``[distance to the plane, farthest vertex]`` (finite at grazing angles).
+
+The per-primitive 4x3 matrix of [F (6)] is ``(n_1, n_2, n_3, S^)`` with the cap cosine beside it.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from toolkit.shading.lighting import shade
+
+TRI, LINE, PARTICLE = 0, 1, 2
+FLAG_NORMAL, FLAG_TEXTURE, FLAG_BUMP = 1, 2, 4
+DET_EPS = 1e-12
+
+
+@dataclasses.dataclass
+class Primitives:
+    """Flat float64 arrays, one row per primitive (P rows), in front-to-back order of ``key``.
+
+    kind (P,) int (0 triangle, 1 line, 2 particle); cap (P, 4) ``(S^, |S|)``; n (P, 3, 3) edge normals
+    (line: ``n[:, 0]`` the plane normal; particle: unused); elen (P, 3); det, rmin, rmax (P,);
+    pos (P, 3, 3) eye-relative vertices (line: A, B; particle: centre); radius (P,) (particle);
+    width (P,) pixels (line); color (P, 3, 3), normal (P, 3, 3), uv (P, 3, 2) per vertex;
+    tangent (P, 2, 3) ``dP/du, dP/dv``; material (P,) int; flags (P,) int; key (P,) metres.
+    """
+
+    kind: np.ndarray
+    cap: np.ndarray
+    n: np.ndarray
+    elen: np.ndarray
+    det: np.ndarray
+    rmin: np.ndarray
+    rmax: np.ndarray
+    pos: np.ndarray
+    radius: np.ndarray
+    width: np.ndarray
+    color: np.ndarray
+    normal: np.ndarray
+    uv: np.ndarray
+    tangent: np.ndarray
+    material: np.ndarray
+    flags: np.ndarray
+    key: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.kind)
+
+    def take(self, idx) -> "Primitives":
+        return Primitives(**{f.name: getattr(self, f.name)[idx] for f in dataclasses.fields(self)})
+
+    @staticmethod
+    def concat(parts: list["Primitives"]) -> "Primitives":
+        return Primitives(**{f.name: np.concatenate([getattr(p, f.name) for p in parts])
+                             for f in dataclasses.fields(Primitives)})
+
+
+def _unit(v):
+    n = np.linalg.norm(v, axis=-1, keepdims=True)
+    return v / np.where(n > 0, n, 1.0), n[..., 0]
+
+
+def _empty(P: int) -> dict:
+    return dict(kind=np.zeros(P, np.int64), cap=np.zeros((P, 4)), n=np.zeros((P, 3, 3)), elen=np.zeros((P, 3)),
+                det=np.zeros(P), rmin=np.zeros(P), rmax=np.zeros(P), pos=np.zeros((P, 3, 3)),
+                radius=np.zeros(P), width=np.zeros(P), color=np.zeros((P, 3, 3)), normal=np.zeros((P, 3, 3)),
+                uv=np.zeros((P, 3, 2)), tangent=np.zeros((P, 2, 3)), material=np.zeros(P, np.int64),
+                flags=np.zeros(P, np.int64), key=np.zeros(P))
+
+
+def miter_cap(a_hat: np.ndarray, b_hat: np.ndarray, c_hat: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Smallest enclosing circle of three unit vectors [F (4)-(5)].
+
+    Returns ``S (n, 3)`` (centre; ``|S|`` is the cosine of the cap's angular radius), ``S^ (n, 3)``
+    and ``ok (n,)`` (False for collinear points, ``O_s + O_t + O_p <= 0``).
+    """
+    a = np.sum((b_hat - c_hat) ** 2, -1)
+    b = np.sum((c_hat - a_hat) ** 2, -1)
+    c = np.sum((a_hat - b_hat) ** 2, -1)
+    os_, ot, op = a * (b + c - a), b * (c + a - b), c * (a + b - c)
+    tot = os_ + ot + op
+    ok = tot > 1e-300
+    safe = np.where(ok, tot, 1.0)[:, None]
+    S = (os_[:, None] * a_hat + ot[:, None] * b_hat + op[:, None] * c_hat) / safe
+    S = np.where((os_ <= 0)[:, None], 0.5 * (b_hat + c_hat), S)
+    S = np.where((ot <= 0)[:, None], 0.5 * (c_hat + a_hat), S)
+    S = np.where((op <= 0)[:, None], 0.5 * (a_hat + b_hat), S)
+    s_hat, s_len = _unit(S)
+    ok &= s_len > 0
+    return S, s_hat, ok
+
+
+def setup_triangles(A, B, C, *, cull_back: bool = False) -> tuple[dict, np.ndarray, np.ndarray]:
+    """Set up eye-relative triangles ``A, B, C (n, 3) float64``.
+
+    Returns ``(fields, keep, flipped)``: ``fields`` holds the geometric rows for the kept triangles
+    (cap, n, elen, det, rmin, rmax, pos, key); ``keep (n,)`` bool; ``flipped (n,)`` bool (B and C swapped).
+    """
+    A, B, C = (np.asarray(x, dtype=np.float64) for x in (A, B, C))
+    a_hat, la = _unit(A)
+    b_hat, lb = _unit(B)
+    c_hat, lc = _unit(C)
+    det_hat = np.einsum("ij,ij->i", a_hat, np.cross(b_hat, c_hat))
+    flipped = det_hat < 0
+    keep = (la > 0) & (lb > 0) & (lc > 0) & (np.abs(det_hat) > DET_EPS)
+    if cull_back:
+        keep &= ~flipped
+    B2 = np.where(flipped[:, None], C, B)
+    C2 = np.where(flipped[:, None], B, C)
+    b2_hat = np.where(flipped[:, None], c_hat, b_hat)
+    c2_hat = np.where(flipped[:, None], b_hat, c_hat)
+    S, s_hat, ok = miter_cap(a_hat, b2_hat, c2_hat)
+    keep &= ok
+    A, B2, C2, a_hat, b2_hat, c2_hat, s_hat, S = (x[keep] for x in (A, B2, C2, a_hat, b2_hat, c2_hat, s_hat, S))
+    e = np.stack([np.cross(A, B2), np.cross(B2, C2), np.cross(C2, A)], axis=1)
+    nrm, elen = _unit(e)
+    det = np.einsum("ij,ij->i", A, e[:, 1])
+    Np = e.sum(axis=1)
+    lnp = np.linalg.norm(Np, axis=-1)
+    rmin = det / np.where(lnp > 0, lnp, 1.0)
+    rmax = np.max(np.linalg.norm(np.stack([A, B2, C2], 1), axis=-1), axis=1)
+    cap = np.concatenate([s_hat, np.linalg.norm(S, axis=-1)[:, None]], axis=1)
+    fields = dict(cap=cap, n=nrm, elen=elen, det=det, rmin=np.minimum(rmin, rmax), rmax=rmax,
+                  pos=np.stack([A, B2, C2], axis=1), key=np.linalg.norm((A + B2 + C2) / 3.0, axis=-1))
+    return fields, keep, flipped
+
+
+def _face_normals(pos):
+    return np.cross(pos[:, 1] - pos[:, 0], pos[:, 2] - pos[:, 0])
+
+
+def _tangents(pos, uv):
+    e1, e2 = pos[:, 1] - pos[:, 0], pos[:, 2] - pos[:, 0]
+    d1, d2 = uv[:, 1] - uv[:, 0], uv[:, 2] - uv[:, 0]
+    den = d1[:, 0] * d2[:, 1] - d2[:, 0] * d1[:, 1]
+    inv = np.where(np.abs(den) > 1e-20, 1.0 / np.where(den == 0, 1.0, den), 0.0)[:, None]
+    pu = (e1 * d2[:, 1:2] - e2 * d1[:, 1:2]) * inv
+    pv = (e2 * d1[:, 0:1] - e1 * d2[:, 0:1]) * inv
+    return np.stack([pu, pv], axis=1)
+
+
+def build_primitives(scene, eye, *, cull_back: bool = False) -> Primitives:
+    """All primitives of ``scene`` seen from ``eye (3,)`` world metres, sorted front to back.
+
+    Flat and Gouraud materials are lit here (per face / per vertex, numpy :func:`toolkit.shading.shade`);
+    Phong materials get the ``FLAG_NORMAL`` flag and are lit per pixel. Unlit materials carry no normals.
+    """
+    eye = np.asarray(eye, dtype=np.float64).reshape(3)
+    parts = []
+    mats = scene.materials
+    for mesh in scene.meshes:
+        if len(mesh.faces) == 0:
+            continue
+        mat = mats[mesh.material]
+        f = mesh.faces
+        rel = mesh.vertices - eye  # float64, before any float32
+        fields, keep, flipped = setup_triangles(rel[f[:, 0]], rel[f[:, 1]], rel[f[:, 2]], cull_back=cull_back)
+        fk = f[keep]
+        fk = np.where(flipped[keep][:, None], fk[:, [0, 2, 1]], fk)
+        P = len(fk)
+        if P == 0:
+            continue
+        row = _empty(P)
+        row.update(fields)
+        row["kind"][:] = TRI
+        row["material"][:] = mesh.material
+        base = np.asarray(mat.color, dtype=np.float64)
+        vcol = mesh.colors if mesh.colors is not None else np.ones((len(mesh.vertices), 3))
+        col = vcol[fk] * base
+        flags = 0
+        if mat.shading != "unlit":
+            world = mesh.vertices[fk]
+            fn = _face_normals(world)
+            vn = mesh.normals[fk] if mesh.normals is not None else np.repeat(fn[:, None], 3, 1)
+            if mat.shading == "flat":
+                cen = world.mean(axis=1)
+                lit = shade(col.mean(axis=1), fn, cen, eye, mat, scene.lights, scene.ambient)
+                col = np.repeat(lit[:, None], 3, axis=1)
+            elif mat.shading == "gouraud":
+                lit = shade(col.reshape(-1, 3), vn.reshape(-1, 3), world.reshape(-1, 3), eye, mat,
+                            scene.lights, scene.ambient)
+                col = lit.reshape(P, 3, 3)
+            else:
+                flags |= FLAG_NORMAL
+                row["normal"] = vn
+        if mesh.uvs is not None and (mat.texture is not None or mat.bump is not None):
+            row["uv"] = mesh.uvs[fk]
+            if mat.texture is not None:
+                flags |= FLAG_TEXTURE
+            if mat.bump is not None and flags & FLAG_NORMAL:
+                flags |= FLAG_BUMP
+                row["tangent"] = _tangents(mesh.vertices[fk], mesh.uvs[fk])
+        row["color"] = col
+        row["flags"][:] = flags
+        parts.append(Primitives(**row))
+    for lines in scene.lines:
+        parts.append(_setup_lines(lines, eye))
+    for parts_ in scene.particles:
+        parts.append(_setup_particles(parts_, eye, mats[parts_.material]))
+    parts = [p for p in parts if len(p)]
+    if not parts:
+        return Primitives(**_empty(0))
+    prims = Primitives.concat(parts)
+    return prims.take(np.argsort(prims.key, kind="stable"))
+
+
+def _setup_lines(lines, eye) -> Primitives:
+    A = lines.segments[:, 0] - eye
+    B = lines.segments[:, 1] - eye
+    n, ln = _unit(np.cross(A, B))
+    a_hat, la = _unit(A)
+    b_hat, lb = _unit(B)
+    L = 0.5 * (a_hat + b_hat)
+    l_hat, l_len = _unit(L)
+    keep = (ln > 0) & (la > 0) & (lb > 0) & (l_len > 0)
+    P = int(keep.sum())
+    row = _empty(P)
+    row["kind"][:] = LINE
+    row["cap"] = np.concatenate([l_hat[keep], l_len[keep, None]], axis=1)
+    row["n"][:, 0] = n[keep]
+    row["elen"][:, 0] = ln[keep]
+    AB = (B - A)[keep]
+    row["rmin"] = ln[keep] / np.linalg.norm(AB, axis=-1)
+    row["rmax"] = np.maximum(la, lb)[keep]
+    row["pos"][:, 0], row["pos"][:, 1] = A[keep], B[keep]
+    row["width"][:] = float(lines.width_px)
+    row["color"] = np.repeat(lines.colors[keep][:, None], 3, axis=1)
+    row["key"] = np.linalg.norm(0.5 * (A + B)[keep], axis=-1)
+    return Primitives(**row)
+
+
+def _setup_particles(parts, eye, mat) -> Primitives:
+    Pc = parts.centers - eye
+    p_hat, lp = _unit(Pc)
+    rad = parts.radii
+    keep = rad > 0
+    inside = rad * rad >= lp * lp
+    cos = np.where(inside, -1.0, np.sqrt(np.clip(1.0 - rad * rad / np.where(lp > 0, lp * lp, 1.0), 0.0, 1.0)))
+    p_hat = np.where((lp > 0)[:, None], p_hat, np.array([1.0, 0.0, 0.0]))
+    P = int(keep.sum())
+    row = _empty(P)
+    row["kind"][:] = PARTICLE
+    row["cap"] = np.concatenate([p_hat[keep], cos[keep, None]], axis=1)
+    row["pos"][:, 0] = Pc[keep]
+    row["radius"] = rad[keep]
+    row["rmin"] = np.maximum(lp - rad, 0.0)[keep]
+    row["rmax"] = (lp + rad)[keep]
+    # sprite axes [F (18)] for +Z up: X^ horizontal and perpendicular to P^, Y^ = X^ x P^
+    xh = np.stack([p_hat[:, 1], -p_hat[:, 0], np.zeros(len(p_hat))], axis=1)
+    xh, lx = _unit(xh)
+    xh = np.where((lx > 1e-12)[:, None], xh, np.array([1.0, 0.0, 0.0]))
+    yh = np.cross(xh, p_hat)
+    row["n"][:, 0], row["n"][:, 1] = xh[keep], yh[keep]
+    row["color"] = np.repeat((parts.colors * np.asarray(mat.color))[keep][:, None], 3, axis=1)
+    row["material"][:] = parts.material
+    row["flags"][:] = (FLAG_NORMAL if mat.shading == "phong" else 0) | (FLAG_TEXTURE if mat.texture is not None else 0)
+    row["key"] = row["rmin"].copy()
+    return Primitives(**row)

@@ -1,0 +1,239 @@
+"""Content scenes for the rasterizer: meshes, line segments, particles, materials and lights.
+
+World frame (+Z up, metres). A scene is plain numpy data; :func:`load_scene` reads one from a JSON
+scene file (meshes through trimesh) or a single mesh file, and ``builtin:demo`` is the procedural
+demo scene of :mod:`toolkit.raster.demo_scene`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from pathlib import Path
+
+import numpy as np
+
+from toolkit.errors import InputError
+
+SHADINGS = ("unlit", "flat", "gouraud", "phong")
+REFLECTIONS = ("lambert", "phong", "blinn")
+LIGHT_KINDS = ("point", "directional", "spot")
+
+
+@dataclasses.dataclass
+class Material:
+    """Surface appearance. Colours are linear RGB in [0, 1] (per channel coefficients).
+
+    ``shading``: ``unlit`` (base colour only, no normals are interpolated), ``flat`` (lit once per face),
+    ``gouraud`` (lit per vertex, intensities interpolated), ``phong`` (normals interpolated, lit per pixel).
+    ``reflection``: ``lambert``, ``phong`` (R.V) or ``blinn`` (N.H). ``texture``: (h, w, 3) float RGB in
+    [0, 1] multiplying the base colour, sampled bilinearly with repeat at the interpolated uv.
+    ``bump``: (h, w) height map in texture units; ``bump_scale`` scales it.
+    """
+
+    color: tuple = (0.8, 0.8, 0.8)
+    shading: str = "unlit"
+    reflection: str = "blinn"
+    ka: tuple = (1.0, 1.0, 1.0)
+    kd: tuple = (1.0, 1.0, 1.0)
+    ks: tuple = (0.0, 0.0, 0.0)
+    shininess: float = 32.0
+    texture: np.ndarray | None = None
+    bump: np.ndarray | None = None
+    bump_scale: float = 1.0
+
+    def __post_init__(self):
+        if self.shading not in SHADINGS:
+            raise InputError(f"material shading {self.shading!r} (allowed: {', '.join(SHADINGS)})")
+        if self.reflection not in REFLECTIONS:
+            raise InputError(f"material reflection {self.reflection!r} (allowed: {', '.join(REFLECTIONS)})")
+
+
+@dataclasses.dataclass
+class Light:
+    """A light. ``color`` is the intensity per RGB channel. Spot: ``direction`` is the cone axis,
+    full intensity inside ``inner_deg``, none outside ``outer_deg`` (smooth in between)."""
+
+    kind: str = "point"
+    position: tuple = (0.0, 0.0, 3.0)
+    direction: tuple = (0.0, 0.0, -1.0)
+    color: tuple = (1.0, 1.0, 1.0)
+    inner_deg: float = 20.0
+    outer_deg: float = 30.0
+
+    def __post_init__(self):
+        if self.kind not in LIGHT_KINDS:
+            raise InputError(f"light kind {self.kind!r} (allowed: {', '.join(LIGHT_KINDS)})")
+
+
+@dataclasses.dataclass
+class Mesh:
+    """Triangles. ``vertices (n, 3) float64`` world metres, ``faces (m, 3) int`` (any winding: the
+    rasterizer orients each triangle towards the eye), optional ``colors (n, 3)``, ``normals (n, 3)``,
+    ``uvs (n, 2)``; ``material`` indexes :attr:`Scene.materials`; ``velocity (3,)`` m/s for
+    :meth:`Scene.at`."""
+
+    vertices: np.ndarray
+    faces: np.ndarray
+    colors: np.ndarray | None = None
+    normals: np.ndarray | None = None
+    uvs: np.ndarray | None = None
+    material: int = 0
+    velocity: tuple = (0.0, 0.0, 0.0)
+
+    def __post_init__(self):
+        self.vertices = np.asarray(self.vertices, dtype=np.float64).reshape(-1, 3)
+        self.faces = np.asarray(self.faces, dtype=np.int64).reshape(-1, 3)
+        n = len(self.vertices)
+        if len(self.faces) and (self.faces.min() < 0 or self.faces.max() >= n):
+            raise InputError(f"mesh faces index vertices 0..{n - 1} only")
+        for name, k in (("colors", 3), ("normals", 3), ("uvs", 2)):
+            arr = getattr(self, name)
+            if arr is not None:
+                arr = np.asarray(arr, dtype=np.float64)
+                if arr.shape != (n, k):
+                    raise InputError(f"mesh {name} has shape {arr.shape}, expected ({n}, {k})")
+                setattr(self, name, arr)
+
+
+@dataclasses.dataclass
+class Lines:
+    """Line segments ``segments (k, 2, 3)`` world metres, ``colors (k, 3)``, ``width_px`` (pixels)."""
+
+    segments: np.ndarray
+    colors: np.ndarray | None = None
+    width_px: float = 1.0
+    velocity: tuple = (0.0, 0.0, 0.0)
+
+    def __post_init__(self):
+        self.segments = np.asarray(self.segments, dtype=np.float64).reshape(-1, 2, 3)
+        if self.colors is None:
+            self.colors = np.ones((len(self.segments), 3))
+        self.colors = np.asarray(self.colors, dtype=np.float64).reshape(-1, 3)
+
+
+@dataclasses.dataclass
+class Particles:
+    """Sphere sprites: ``centers (p, 3)`` world metres, ``radii (p,)`` metres, ``colors (p, 3)``;
+    ``material`` for the texture (sprite uv) and shading."""
+
+    centers: np.ndarray
+    radii: np.ndarray
+    colors: np.ndarray | None = None
+    material: int = 0
+    velocity: tuple = (0.0, 0.0, 0.0)
+
+    def __post_init__(self):
+        self.centers = np.asarray(self.centers, dtype=np.float64).reshape(-1, 3)
+        self.radii = np.broadcast_to(np.asarray(self.radii, dtype=np.float64), (len(self.centers),)).copy()
+        if self.colors is None:
+            self.colors = np.ones((len(self.centers), 3))
+        self.colors = np.asarray(self.colors, dtype=np.float64).reshape(-1, 3)
+
+
+@dataclasses.dataclass
+class Scene:
+    """A content scene. ``materials[0]`` is the default material."""
+
+    meshes: list = dataclasses.field(default_factory=list)
+    lines: list = dataclasses.field(default_factory=list)
+    particles: list = dataclasses.field(default_factory=list)
+    materials: list = dataclasses.field(default_factory=lambda: [Material()])
+    lights: list = dataclasses.field(default_factory=list)
+    ambient: tuple = (0.1, 0.1, 0.1)
+
+    @property
+    def triangle_count(self) -> int:
+        return int(sum(len(m.faces) for m in self.meshes))
+
+    def at(self, t_s: float) -> "Scene":
+        """The scene at time ``t_s`` seconds (velocity animation: every object moves rigidly)."""
+        def moved(obj, attr):
+            v = np.asarray(obj.velocity, dtype=np.float64)
+            if not np.any(v):
+                return obj
+            return dataclasses.replace(obj, **{attr: getattr(obj, attr) + v * t_s})
+
+        return dataclasses.replace(
+            self,
+            meshes=[moved(m, "vertices") for m in self.meshes],
+            lines=[moved(ln, "segments") for ln in self.lines],
+            particles=[moved(p, "centers") for p in self.particles],
+        )
+
+
+def mesh_from_trimesh(tm, material: int = 0) -> Mesh:
+    """A :class:`Mesh` from a ``trimesh.Trimesh`` (vertex colours and uvs when present)."""
+    colors = uvs = None
+    vis = getattr(tm, "visual", None)
+    if vis is not None and getattr(vis, "kind", None) == "vertex":
+        colors = np.asarray(vis.vertex_colors, dtype=np.float64)[:, :3] / 255.0
+    if vis is not None and getattr(vis, "kind", None) == "texture" and getattr(vis, "uv", None) is not None:
+        uvs = np.asarray(vis.uv, dtype=np.float64)
+    return Mesh(np.asarray(tm.vertices), np.asarray(tm.faces), colors=colors,
+                normals=np.asarray(tm.vertex_normals), uvs=uvs, material=material)
+
+
+def load_scene(spec: str) -> Scene:
+    """Load a scene: ``builtin:demo``, a JSON scene file, or one mesh file (GLB/OBJ/PLY/STL).
+
+    JSON layout::
+
+        {"materials": [{"color": [r,g,b], "shading": "phong", ...}],
+         "lights": [{"kind": "point", "position": [x,y,z], "color": [r,g,b]}],
+         "ambient": [r,g,b],
+         "meshes": [{"file": "bunny.ply", "material": 0, "translate": [x,y,z], "scale": 1.0}],
+         "lines": [{"segments": [[[x,y,z],[x,y,z]], ...], "width_px": 1.5}],
+         "particles": [{"centers": [[x,y,z], ...], "radii": 0.1}]}
+    """
+    if spec.startswith("builtin:"):
+        name = spec.split(":", 1)[1]
+        if name == "demo":
+            from toolkit.raster.demo_scene import demo_scene
+
+            return demo_scene()
+        raise InputError(f"scene {spec!r}: unknown built-in (allowed: builtin:demo)")
+    path = Path(spec)
+    if not path.is_file():
+        raise InputError(f"{path}: no such scene file (give a .json scene, a mesh file, or builtin:demo)")
+    if path.suffix.lower() != ".json":
+        return Scene(meshes=[_load_mesh_file(path)])
+    try:
+        doc = json.loads(path.read_text(encoding="utf-8"))
+    except json.JSONDecodeError as exc:
+        raise InputError(f"{path}:{exc.lineno}:{exc.colno}: not valid JSON ({exc.msg})") from exc
+    allowed = {"materials", "lights", "ambient", "meshes", "lines", "particles"}
+    unknown = set(doc) - allowed
+    if unknown:
+        raise InputError(f"{path}: unknown key(s) {sorted(unknown)} (allowed: {', '.join(sorted(allowed))})")
+    try:
+        mats = [Material(**m) for m in doc.get("materials", [{}])] or [Material()]
+        lights = [Light(**li) for li in doc.get("lights", [])]
+        meshes = []
+        for m in doc.get("meshes", []):
+            m = dict(m)
+            mesh = _load_mesh_file(path.parent / m.pop("file"), material=int(m.pop("material", 0)))
+            mesh.vertices = mesh.vertices * float(m.pop("scale", 1.0)) + np.asarray(m.pop("translate", (0, 0, 0)))
+            mesh.velocity = tuple(m.pop("velocity", (0, 0, 0)))
+            if m:
+                raise InputError(f"{path}: meshes: unknown key(s) {sorted(m)} "
+                                 "(allowed: file, material, translate, scale, velocity)")
+            meshes.append(mesh)
+        lines = [Lines(**ln) for ln in doc.get("lines", [])]
+        parts = [Particles(**p) for p in doc.get("particles", [])]
+    except TypeError as exc:
+        raise InputError(f"{path}: {exc}") from exc
+    return Scene(meshes=meshes, lines=lines, particles=parts, materials=mats, lights=lights,
+                 ambient=tuple(doc.get("ambient", (0.1, 0.1, 0.1))))
+
+
+def _load_mesh_file(path: Path, material: int = 0) -> Mesh:
+    import trimesh
+
+    if not path.is_file():
+        raise InputError(f"{path}: no such mesh file")
+    try:
+        tm = trimesh.load(str(path), force="mesh")
+    except Exception as exc:
+        raise InputError(f"{path}: not a readable mesh ({exc})") from exc
+    return mesh_from_trimesh(tm, material)
