@@ -226,4 +226,6 @@ def test_property_direction_round_trip(spec, x, y, z):
     if ok and (np.hypot(v[0], v[1]) > 1e-5 or v[2] > 0) and np.hypot(v[0], v[2]) > 1e-5:
         d, ok2 = m.unproject(st_, (64, 48))
         assert ok2
-        assert np.abs(d - v).max() <= 1e-9
+        # at the rim of a hemispherical lens (v_z -> 0, asin/sqrt at 1) the inverse loses half the digits
+        tol = 1e-9 if abs(v[2]) > 1e-6 else 1e-9 + 3e-8
+        assert np.abs(d - v).max() <= tol

@@ -93,6 +93,26 @@ def _inside(st, ok):
     return np.where(ok[..., None], np.clip(st, 0.0, 1.0), 0.0), ok
 
 
+def _guarded(fn):
+    """Run ``fn`` with floating-point warnings off and re-mask anything non-finite it returns.
+
+    Every model masks its own invalid inputs; this is the last line of the "no NaN/Inf ever leaves a
+    function" rule, for overflow on absurd inputs (1e300) and the like.
+    """
+    import functools
+
+    @functools.wraps(fn)
+    def wrapper(self, x, size):
+        with np.errstate(all="ignore"):
+            out, ok = fn(self, x, size)
+            ok = np.asarray(ok, dtype=bool) & np.all(np.isfinite(out), axis=-1)
+            out = np.where(ok[..., None], out, 0.0)
+        return out, ok
+
+    wrapper._guarded = True
+    return wrapper
+
+
 class PerspectiveModel:
     """A perspective model: picture coordinates <-> unit view directions.
 
@@ -103,6 +123,12 @@ class PerspectiveModel:
     name = "model"
     #: whether :meth:`project` exists (every model in this package has one)
     has_inverse = True
+
+    def __init_subclass__(cls, **kwargs):
+        super().__init_subclass__(**kwargs)
+        for meth in ("unproject", "project"):
+            if meth in cls.__dict__ and not getattr(cls.__dict__[meth], "_guarded", False):
+                setattr(cls, meth, _guarded(cls.__dict__[meth]))
 
     def __init__(self, **params):
         self.params = dict(params)

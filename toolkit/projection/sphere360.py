@@ -135,6 +135,13 @@ class CubeMap(PerspectiveModel):
             raise InputError(f"cubemap: order={order!r} must be a permutation of 'rludfb'")
         super().__init__(order=order)
         self.axes = np.array([CUBE_FACES[c] for c in order], dtype=np.float64)  # (6, 3 [axis,u,v], 3)
+        # the largest s that unproject() still puts on face i (a face's right edge is its own)
+        self.s_hi = np.empty(6)
+        for i in range(6):
+            x = np.nextafter((i + 1) / 6.0, 0.0)
+            while np.floor(6.0 * x) > i:
+                x = np.nextafter(x, 0.0)
+            self.s_hi[i] = x
 
     def unproject(self, st, size):
         st = as_points(st, 2, "st")
@@ -165,7 +172,8 @@ class CubeMap(PerspectiveModel):
             den = np.where(sel & (den > 0), den, 1.0)
             uf = (v @ u) / den
             vf = (v @ w) / den
-            st[..., 0] = np.where(sel, (i + 0.5 * (uf + 1.0)) / 6.0, st[..., 0])
+            s_face = np.minimum((i + 0.5 * (uf + 1.0)) / 6.0, self.s_hi[i])
+            st[..., 0] = np.where(sel, s_face, st[..., 0])
             st[..., 1] = np.where(sel, 0.5 * (vf + 1.0), st[..., 1])
         return _inside(st, ok)
 
