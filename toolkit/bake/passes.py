@@ -124,12 +124,11 @@ def bake_rays(scene: TraceScene, world_from_projector, rays: LensRays, *, name: 
     if not hit.any():
         bake.warnings.append(f"projector {name!r} lights no surface: every pixel is masked "
                              f"({_status_summary(bake)}); check its pose and lens")
-    else:
-        back = int((bake.status == 4).sum())
-        if back > 0.05 * bake.status.size:
-            bake.warnings.append(
-                f"projector {name!r}: {100.0 * back / bake.status.size:.1f}% of its pixels reach the back side of "
-                "a surface (flipped normals, or a projector behind the screen?)")
+    back = int((bake.status == 4).sum())
+    if back > 0.05 * bake.status.size:
+        bake.warnings.append(
+            f"projector {name!r}: {100.0 * back / bake.status.size:.1f}% of its pixels reach the back side of "
+            "a surface (flipped normals, or a projector behind the screen?)")
     COUNTERS[f"bake:{name}"] += 1
     bake.seconds = time.perf_counter() - t0
     return bake
