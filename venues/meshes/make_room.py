@@ -2,7 +2,8 @@
 
 Geometry in the venue's world frame (metres, +Z up): a back wall 8 m x 3 m at y = +3 facing -Y
 (tessellated 32 x 12), a floor 8 m x 4 m, two pillars 0.6 x 0.6 x 3 m against the wall and a
-plinth 1.2 x 0.8 x 0.8 m on the floor. The file is written in centimetres with +Y up (as many
+plinth 1.2 x 0.8 x 0.8 m on the floor (boxes open at the back and bottom, so no face lies on the wall
+or the floor). The file is written in centimetres with +Y up (as many
 modelling tools export), so the venue's ``unit: cm`` and ``up_axis: "+Y"`` are exercised.
 """
 
@@ -34,13 +35,18 @@ def room() -> trimesh.Trimesh:
         grid([-4.0, -1.0, 0.0], np.array([8.0, 0, 0]), np.array([0, 4.0, 0]), 16, 8),
     ]
     for x in (-1.5, 1.5):
-        b = trimesh.creation.box(extents=(0.6, 0.6, 3.0))
-        b.apply_translation((x, 2.7, 1.5))
-        parts.append(b)
-    plinth = trimesh.creation.box(extents=(1.2, 0.8, 0.8))
-    plinth.apply_translation((0.0, 1.6, 0.4))
-    parts.append(plinth)
+        parts.append(open_box((0.6, 0.6, 3.0), (x, 2.7, 1.5)))
+    parts.append(open_box((1.2, 0.8, 0.8), (0.0, 1.6, 0.4)))
     return trimesh.util.concatenate(parts)
+
+
+def open_box(extents, centre) -> trimesh.Trimesh:
+    """A box without its back (+Y) and bottom (-Z) faces, which would lie on the wall and the floor."""
+    b = trimesh.creation.box(extents=extents)
+    b.apply_translation(centre)
+    n = b.face_normals
+    keep = ~((n[:, 1] > 0.5) | (n[:, 2] < -0.5))
+    return trimesh.Trimesh(b.vertices, b.faces[keep], process=False)
 
 
 def main() -> None:
