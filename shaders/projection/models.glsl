@@ -1,0 +1,25 @@
+// Dispatch on the model id of toolkit/projection/gl.py (MODEL_IDS).
+#include "projection/universal.glsl"
+#include "projection/sphere360.glsl"
+#include "projection/dome.glsl"
+#include "projection/screens.glsl"
+#include "projection/lenses.glsl"
+
+// st: picture coordinates in double (exact pixel centres; the rims of hemispherical lenses amplify
+// the rounding of a float st past the 2e-6 rad budget)
+vec4 vstk_unproject(int model, dvec2 st, vec4 p[4]) {
+    switch (model) {
+    case 1: return vstk_universal_unproject(st, p);
+    case 2: return vstk_panorama_unproject(st, p);
+    case 3: return vstk_dome_unproject(st, p);
+    case 4: return vstk_equirect_unproject(st, p);
+    case 5: return vstk_cubemap_unproject(st, p);
+    case 6: return vstk_nscreen_unproject(st, p);
+    case 7: return vstk_vr_unproject(st, p);
+    case 8: return vstk_spherelens_unproject(st, p);
+    case 9: return vstk_ellipsoid_unproject(st, p);
+    case 10: return vstk_oblique_unproject(st, p);
+    case 11: return vstk_offaxis_unproject(st, p);
+    }
+    return vec4(0.0);
+}

@@ -1,0 +1,47 @@
+// Universal perspective [F] eq. (24), picture -> direction (numpy twin: toolkit/projection/universal.py).
+#include "projection/common.glsl"
+
+// |k| below this uses the k^2 series (float32: the O(k^4) remainder is < 1e-10 relative)
+const float VSTK_SERIES_K = 1e-3;
+
+// theta(R) of eq. (24) (twin: universal.theta_of_r); ck = tan(k h) (k > 0) or sin(k h) (k < 0), from float64
+float vstk_theta_of_r(float r, float k, float h, float ck, out bool ok) {
+    ok = true;
+    float theta;
+    if (abs(k) < VSTK_SERIES_K) {
+        float c = (1.0 - r * r) * (k * h) * (k * h);
+        theta = r * h * (1.0 + (k >= 0.0 ? c / 3.0 : -c / 6.0));
+    } else if (k > 0.0) {
+        theta = vstk_atan2(ck * r, 1.0) / k;
+    } else {
+        float x = ck * r;
+        ok = abs(x) <= 1.0 + 2.0e-7;
+        theta = vstk_asin(x) / k;
+    }
+    ok = ok && theta <= VSTK_PI * (1.0 + 2.0e-7);
+    return min(theta, VSTK_PI);
+}
+
+// p[0] = (aov_scale.x, aov_scale.y, k, h), p[1] = (l, m, dtheta/dR at 0, tan(k h) if k > 0 else sin(k h))
+vec4 vstk_universal_unproject(dvec2 st_d, vec4 p[4]) {
+    vec2 st = vec2(st_d);
+    dvec2 fd = (2.0lf * st_d - 1.0lf) * dvec2(p[0].xy);
+    vec2 f = vec2(fd);
+    float k = p[0].z, h = p[0].w, l = p[1].x, m = p[1].y, t0 = p[1].z;
+    double rd = sqrt(fd.x * fd.x + double(l) * fd.y * fd.y);
+    float r = float(rd);
+    bool ok = true;
+    float theta;
+    if (k <= -VSTK_SERIES_K) {
+        // asin(x) near x = 1 (the image circle): x and 1 - x^2 in double
+        double x = double(p[1].w) * rd;
+        ok = abs(x) <= 1.0lf + 2.0e-7lf;
+        x = clamp(x, -1.0lf, 1.0lf);
+        theta = vstk_atan2(float(x), float(sqrt(max((1.0lf - x) * (1.0lf + x), 0.0lf)))) / k;
+    } else {
+        theta = vstk_theta_of_r(r, k, h, p[1].w, ok);
+    }
+    ok = ok && theta <= VSTK_PI * (1.0 + 2.0e-7);
+    float s_over_r = r < 1e-20 ? t0 : sin(theta) / r;
+    return vstk_finish(vec3(f.x * s_over_r, f.y * s_over_r / m, cos(theta)), ok);
+}

@@ -1,0 +1,123 @@
+"""GPU perspective maps: the GLSL twins in ``shaders/projection/`` run as one compute shader.
+
+The GL context is passed in (``toolkit.gl.create_context``). Each model packs its parameters into
+16 floats (``vec4 u_p[4]``) read by its ``vstk_<name>_unproject`` GLSL function; the layout of every
+model is written next to its GLSL function. Maps are computed in row chunks, so 4096x4096 needs no
+more than ``CHUNK_PIXELS * 16`` bytes of GPU buffer at a time.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from toolkit.projection.base import _size, aov_scale
+from toolkit.projection.spec import parse_model
+
+__all__ = ["gl_perspective_map", "gl_params", "MODEL_IDS", "CHUNK_PIXELS"]
+
+MODEL_IDS = {"universal": 1, "rectilinear": 1, "stereographic": 1, "fisheye": 1, "equisolid": 1,
+             "orthographic": 1, "panorama": 2, "dome": 3, "equirect": 4, "cubemap": 5, "nscreen": 6, "vr": 7,
+             "spherelens": 8, "ellipsoid": 9, "oblique": 10, "offaxis": 11}
+
+#: pixels per dispatch (16 bytes each in the SSBO)
+CHUNK_PIXELS = 1 << 22
+_LOCAL = (16, 8)
+
+
+def gl_params(model, size):
+    """``(model_id, (4, 4) float32)``: the uniforms ``u_model`` and ``u_p`` of ``map.comp``."""
+    model = parse_model(model)
+    p = np.zeros((4, 4), dtype=np.float64)
+    name = model.name
+    w, h = _size(size)
+    if name not in MODEL_IDS:
+        raise NotImplementedError(f"no GLSL twin for model {name!r}")
+    if MODEL_IDS[name] == 1:
+        p[0] = [*aov_scale(model.fov_type(), size), model.k, model.h]
+        ck = np.tan(model.k * model.h) if model.k > 0 else np.sin(model.k * model.h)
+        p[1] = [model.l, model.m, model.t0, ck]
+    elif name == "panorama":
+        p[0] = [model.omega, model._h(size), 0, 0]
+    elif name == "dome":
+        p[0] = [*aov_scale(model.fov_type(), size), model.theta_max, model.o]
+        p[1] = [model.ca, model.sa, 0, 0]
+    elif name == "equirect":
+        p[0] = [model.hf, model.vf, 0, 0]
+    elif name == "cubemap":
+        idx = ["rludfb".index(c) for c in model.params["order"]]
+        p[0] = idx[:4]
+        p[1, :2] = idx[4:]
+    elif name == "nscreen":
+        p[0] = [model.n, model.omega, model.tan_h, w / (model.n * h)]
+    elif name == "vr":
+        p[0] = [model.cot, model.params["ipd"], model.k1, model.k2]
+        p[1] = [model.norm, min(model.r_max, 1e30), 2.0 * w / h, 0]
+    elif name == "spherelens":
+        p[0] = [*aov_scale(model.fov_type(), size), model.c, 0]
+    elif name == "ellipsoid":
+        p[0] = [*aov_scale(model.fov_type(), size), model.c, model.c_over_a]
+        p[1, 0] = model.b_over_a
+    elif name == "oblique":
+        p[0] = [*aov_scale(model.fov_type(), size), model.d, model.ext]
+        p[1, :3] = model.l_
+        p[2, :3] = model.m_
+    elif name == "offaxis":
+        p[0, :3], p[1, :3], p[2, :3], p[3, :3] = model.tl, model.u, model.v, model.eye
+    return MODEL_IDS[name], p.astype(np.float32)
+
+
+_PROGRAMS: "dict[int, object]" = {}
+
+
+def _program(ctx):
+    from toolkit.gl import load_shader
+
+    key = id(ctx)
+    prog = _PROGRAMS.get(key)
+    if prog is None or getattr(prog, "ctx", ctx) is not ctx:
+        prog = load_shader(ctx, "projection/map.comp")
+        _PROGRAMS.clear()  # one context at a time; never keep a released one
+        _PROGRAMS[key] = prog
+    return prog
+
+
+def gl_perspective_map(ctx, model_or_spec, size):
+    """The float32 perspective map of a model, computed by the GLSL twins.
+
+    Parameters
+    ----------
+    ctx : moderngl.Context
+        An OpenGL 4.3+ context (passed in; see :func:`toolkit.gl.create_context`).
+    model_or_spec : PerspectiveModel or str
+    size : (int, int)
+        ``(width, height)``.
+
+    Returns
+    -------
+    dirs : (H, W, 3) float32
+        Unit directions, 0 where invalid.
+    valid : (H, W) bool
+    """
+    w, h = _size(size)
+    model_id, params = gl_params(model_or_spec, size)
+    prog = _program(ctx)
+    prog["u_size"].value = (w, h)
+    prog["u_model"].value = model_id
+    prog["u_p"].write(params.tobytes())
+    rows = max(1, min(h, CHUNK_PIXELS // w))
+    out = np.empty((h, w, 4), dtype=np.float32)
+    buf = ctx.buffer(reserve=rows * w * 16)
+    try:
+        buf.bind_to_storage_buffer(0)
+        for r0 in range(0, h, rows):
+            n = min(rows, h - r0)
+            prog["u_row0"].value = r0
+            prog["u_rows"].value = n
+            prog.run(group_x=(w + _LOCAL[0] - 1) // _LOCAL[0], group_y=(n + _LOCAL[1] - 1) // _LOCAL[1])
+            out[r0:r0 + n] = np.frombuffer(buf.read(size=n * w * 16), dtype=np.float32).reshape(n, w, 4)
+    finally:
+        buf.release()
+    valid = out[..., 3] > 0.5
+    dirs = np.where(valid[..., None], out[..., :3], np.float32(0))
+    dirs = np.where(np.isfinite(dirs), dirs, np.float32(0))
+    return np.ascontiguousarray(dirs), valid
