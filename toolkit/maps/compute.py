@@ -1,0 +1,181 @@
+"""Per-viewer maps of a baked venue: perspective map, brightness mask, blend -- only as declared.
+
+``compute_maps(venue, bakes, eye)`` returns, for each projector, the viewer map (eq. 34a), the
+brightness mask (only if the venue declares ``inverse_square``, ``incidence`` or ``vignetting``) and
+the blend (only with ``blend``, two or more projectors and an actual overlap); ``write_maps`` writes
+``DIR/<projector>/perspective_map.exr`` (R, G, B = v, A = valid), ``brightness.exr`` (Y) and
+``blend.exr`` (R, G, B = ``w^(1/gamma)``, W = linear weight, A = lit). Every skipped output has a
+reason, which ``vstk maps`` and ``vstk plan`` print.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from toolkit.io import write_exr
+from toolkit.maps.blend import blend_weights
+from toolkit.maps.viewer import _eye, brightness_mask, viewer_map
+
+BRIGHTNESS_EFFECTS = ("inverse_square", "incidence", "vignetting")
+
+
+@dataclass
+class ProjectorMaps:
+    name: str
+    dirs: np.ndarray
+    valid: np.ndarray
+    brightness: np.ndarray | None = None
+    blend: np.ndarray | None = None         # signal space, w^(1/gamma)
+    blend_weight: np.ndarray | None = None  # linear
+    facing_away_pct: float = 0.0
+
+
+@dataclass
+class MapsResult:
+    eye: np.ndarray
+    projectors: list
+    skipped: dict = field(default_factory=dict)   # output -> reason
+    warnings: list = field(default_factory=list)
+
+
+def brightness_reason(venue) -> str | None:
+    """None if a brightness mask is computed, else why not."""
+    if not set(venue.effects) & set(BRIGHTNESS_EFFECTS):
+        return "no 'inverse_square', 'incidence' or 'vignetting' in effects"
+    return None
+
+
+def blend_reason(venue, bakes=None) -> str | None:
+    """None if the blend may be needed (overlap is decided on the baked passes), else why not."""
+    if "blend" not in set(venue.effects):
+        return "'blend' not in effects"
+    if len(venue.projectors) < 2:
+        return "only one projector"
+    return None
+
+
+def _bake_list(bakes):
+    if hasattr(bakes, "projectors"):
+        return [e.bake for e in bakes.projectors]
+    return list(bakes)
+
+
+def occluded(scene, eye, points) -> np.ndarray:
+    """True where the segment eye -> point meets a surface before the point (the viewer cannot see it)."""
+    from toolkit.bake.mirror import normalize
+    from toolkit.bake.raycast import _nearest
+
+    pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+    if pts.shape[0] == 0 or not scene.surfaces:
+        return np.zeros(pts.shape[0], dtype=bool)
+    rel = pts - eye
+    dist = np.linalg.norm(rel, axis=-1)
+    d = normalize(rel)
+    t, k, _ = _nearest(list(scene.surfaces), np.broadcast_to(eye, pts.shape).copy(), d)
+    return (k >= 0) & (t < dist - np.maximum(1e-6, 1e-7 * dist))
+
+
+def viewer_outside_messages(venue, eye) -> list[str]:
+    """A line for every dome / inside-sphere surface the eye is outside of."""
+    msgs = []
+    for s in venue.surfaces:
+        if s.type in ("dome", "sphere") and (s.type == "dome" or getattr(s, "inside", True)):
+            dist = float(np.linalg.norm(eye - np.asarray(s.center, dtype=np.float64)))
+            if dist >= s.radius_m:
+                msgs.append(f"viewer at {tuple(round(float(x), 3) for x in eye)} is outside {s.type} {s.name!r} "
+                            f"({dist:.3f} m from its centre, radius {s.radius_m:g} m): it sees the dome's back")
+    return msgs
+
+
+def compute_maps(venue, bakes, eye=None, *, occlusion: bool = True) -> MapsResult:
+    """Maps of every baked projector for a viewer at ``eye`` (default: the venue's viewer position).
+
+    Parameters
+    ----------
+    venue : toolkit.venue.Venue
+    bakes : BakeResult or list of ProjectorBake (in venue projector order)
+    eye : (3,) float, metres, optional
+    occlusion : bool
+        Also mask points hidden from the eye by another surface (one ray per pixel; the GL pass
+        :class:`toolkit.maps.gl_pass.ViewerMapPass` does not do this).
+    """
+    effects = set(venue.effects)
+    eye = _eye(venue.viewer.position if eye is None else eye)
+    blist = _bake_list(bakes)
+    by_name = {p.name: p for p in venue.projectors}
+    result = MapsResult(eye=eye, projectors=[], warnings=viewer_outside_messages(venue, eye))
+    scene = None
+    if occlusion:
+        from toolkit.bake.scene import build_trace_scene
+
+        scene = build_trace_scene(venue, with_mirrors=False)
+    b_reason = brightness_reason(venue)
+    if b_reason:
+        result.skipped["brightness"] = b_reason
+    for b in blist:
+        dirs, valid = viewer_map(b.world_position, b.hit, eye, normals=b.surface_normal)
+        if scene is not None and valid.any():
+            hidden = np.zeros_like(valid)
+            hidden[valid] = occluded(scene, eye, b.world_position[valid])
+            valid &= ~hidden
+            dirs = np.where(valid[..., None], dirs, 0.0)
+        pm = ProjectorMaps(b.name, dirs, valid)
+        lit = int(b.hit.sum())
+        if lit:
+            pm.facing_away_pct = 100.0 * float((b.hit & ~valid).sum()) / lit
+            if pm.facing_away_pct > 50.0:
+                result.warnings.append(
+                    f"viewer at {tuple(round(float(x), 3) for x in eye)} sees the back of {pm.facing_away_pct:.0f}% "
+                    f"of what projector {b.name!r} lights, or it is hidden (viewer outside the screen / dome?); masked")
+        if b_reason is None:
+            proj = by_name.get(b.name)
+            vig = float(proj.brightness.vignetting) if (proj is not None and "vignetting" in effects) else 0.0
+            principal = None
+            if proj is not None and getattr(proj.lens, "type", "") == "pinhole":
+                k = proj.lens.camera_matrix(tuple(proj.resolution))
+                principal = (k[0, 2], k[1, 2])
+            pm.brightness, _ = brightness_mask(
+                b.path_length, b.hit,
+                cos_incidence=b.cos_incidence if "incidence" in effects else None,
+                inverse_square="inverse_square" in effects, vignetting=vig, principal_point=principal)
+        result.projectors.append(pm)
+    reason = blend_reason(venue)
+    if reason is None:
+        gamma = venue.blend.gamma if venue.blend is not None else 2.2
+        falloff = venue.blend.falloff if venue.blend is not None else 0.1
+        weights, signal, overlap = blend_weights(blist, falloff=falloff, gamma=gamma)
+        if not any(o.any() for o in overlap):
+            reason = "no overlap between the projectors"
+        else:
+            for pm, w, s in zip(result.projectors, weights, signal):
+                pm.blend_weight, pm.blend = w, s
+    if reason is not None:
+        result.skipped["blend"] = reason
+    return result
+
+
+def write_maps(result: MapsResult, out_dir) -> list[Path]:
+    """Write every computed map; returns the written paths."""
+    out_dir = Path(out_dir)
+    written = []
+    attrs = {"vstk.eye": ",".join(f"{x:.6g}" for x in result.eye), "vstk.frame": "world"}
+    for pm in result.projectors:
+        folder = out_dir / pm.name
+        a = pm.valid.astype(np.float32)
+        p = folder / "perspective_map.exr"
+        write_exr(p, {"R": pm.dirs[..., 0], "G": pm.dirs[..., 1], "B": pm.dirs[..., 2], "A": a}, attributes=attrs)
+        written.append(p)
+        if pm.brightness is not None:
+            p = folder / "brightness.exr"
+            write_exr(p, {"Y": pm.brightness}, attributes=attrs)
+            written.append(p)
+        if pm.blend is not None:
+            p = folder / "blend.exr"
+            lit = (pm.blend_weight > 0).astype(np.float32)
+            write_exr(p, {"R": pm.blend, "G": pm.blend, "B": pm.blend, "W": pm.blend_weight, "A": lit},
+                      attributes=attrs)
+            written.append(p)
+    return written
