@@ -152,7 +152,8 @@ def rasterize_reference(scene, dirs, valid, eye, *, step: str = "pstep", hsr: st
         pid[pix[win]] = pi[win]
         bary[pix[win]] = fr["bary"][win]
     # deferred per-pixel lighting of Phong materials
-    lit = (pid >= 0) & ((prims.flags[np.maximum(pid, 0)] & FLAG_NORMAL) != 0) & (cov > 0)
+    flags = prims.flags[np.maximum(pid, 0)] if len(prims) else np.zeros(N, np.int64)
+    lit = (pid >= 0) & ((flags & FLAG_NORMAL) != 0) & (cov > 0)
     if np.any(lit):
         G = dirs.reshape(-1, 3)
         mats = prims.material[pid[lit]]
