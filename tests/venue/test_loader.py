@@ -104,3 +104,21 @@ def test_venue_error_is_an_input_error():
     e = VenueError("bad", file="f.yaml", line=3, col=4, path=("a", 0, "b"), allowed=["x", "y"])
     assert isinstance(e, InputError)
     assert str(e) == "f.yaml:3:4: a[0].b: bad (allowed: x, y)"
+
+
+def test_node_budget_stops_the_parser(write_venue, monkeypatch):
+    import toolkit.venue.loader as loader
+
+    monkeypatch.setattr(loader, "MAX_YAML_NODES", 100)
+    with pytest.raises(VenueError, match="more than 100 YAML nodes") as exc:
+        load_venue(write_venue("a:\n" + "".join(f"- {i}\n" for i in range(200))))
+    assert exc.value.line == 99  # node 101 (map, key, list, items...) is item 97 on line 99, not the end of the file
+    with pytest.raises(VenueError, match="more than 100 YAML nodes"):
+        load_venue(write_venue(json.dumps({"a": list(range(200))}), "v.json"))
+
+
+def test_nesting_budget(write_venue):
+    text = "".join("  " * i + f"k{i}:\n" for i in range(100))
+    with pytest.raises(VenueError, match="nested deeper than 64 levels") as exc:
+        load_venue(write_venue(text))
+    assert exc.value.line == 64

@@ -8,9 +8,11 @@ Rules
   booleans. Numbers follow YAML 1.2 and JSON: ``1e3``, ``1.5E-2``, ``-2`` are numbers; a quoted
   ``"1e3"`` is a string and is rejected where a number is expected. ``.nan``/``.inf`` parse but
   are rejected by the schema (every number must be finite).
-- Aliases are expanded while the document is built; more than :data:`MAX_YAML_NODES` nodes after
-  expansion (an alias bomb), a recursive alias, or nesting deeper than :data:`MAX_DEPTH` is an
-  error. Duplicate keys are errors. Merge keys (``<<: *anchor``) are supported.
+- The composer stops after :data:`MAX_YAML_NODES` nodes or :data:`MAX_DEPTH` levels while it parses
+  (the pure-Python parser needs ~50-100 us a node, so the budget also bounds the time to ~2 s; a
+  large venue holds ~10,000 nodes). Aliases are
+  expanded while the document is built, under the same node budget: an alias bomb, or a
+  recursive alias, is an error. Duplicate keys are errors. Merge keys (``<<: *anchor``) are supported.
 - JSON files are checked with :func:`json.loads` (strict: no NaN/Infinity, no duplicate keys)
   and positioned through the same YAML composer (JSON is YAML 1.2).
 """
@@ -29,7 +31,7 @@ from toolkit.errors import InputError
 from toolkit.venue.errors import VenueError, closest
 
 MAX_VENUE_BYTES = 1 << 20
-MAX_YAML_NODES = 100_000
+MAX_YAML_NODES = 20_000
 MAX_DEPTH = 64
 VENUE_SUFFIXES = (".yaml", ".yml", ".json")
 
@@ -179,13 +181,50 @@ class _Builder:
                        allowed="plain strings, numbers, true/false, null, lists, mappings")
 
 
+class _Budget(Exception):
+    def __init__(self, message: str, mark, allowed: str):
+        super().__init__(message)
+        self.mark = mark
+        self.allowed = allowed
+
+
+def _counting_composer():
+    """A ruamel Composer that stops after MAX_YAML_NODES nodes and MAX_DEPTH levels, while parsing."""
+    from ruamel.yaml.composer import Composer
+    from ruamel.yaml.events import AliasEvent
+
+    class CountingComposer(Composer):
+        _vstk_nodes = 0
+        _vstk_depth = 0
+
+        def compose_node(self, parent, index):
+            if not self.parser.check_event(AliasEvent):
+                self._vstk_nodes += 1
+                mark = self.parser.peek_event().start_mark
+                if self._vstk_nodes > MAX_YAML_NODES:
+                    raise _Budget(f"more than {MAX_YAML_NODES} YAML nodes", mark, f"at most {MAX_YAML_NODES} nodes")
+                if self._vstk_depth >= MAX_DEPTH:
+                    raise _Budget(f"nested deeper than {MAX_DEPTH} levels", mark, f"at most {MAX_DEPTH} levels")
+            self._vstk_depth += 1
+            try:
+                return super().compose_node(parent, index)
+            finally:
+                self._vstk_depth -= 1
+
+    return CountingComposer
+
+
 def _compose_yaml(text: str, file: str):
     from ruamel.yaml import YAML
     from ruamel.yaml.error import MarkedYAMLError, YAMLError
 
     yaml = YAML(typ="safe", pure=True)
+    yaml.Composer = _counting_composer()
     try:
         return yaml.compose(text)
+    except _Budget as exc:
+        m = exc.mark
+        raise VenueError(str(exc), file=file, line=m.line + 1, col=m.column + 1, path=(), allowed=exc.allowed) from None
     except MarkedYAMLError as exc:
         mark = exc.problem_mark or exc.context_mark
         what = " ".join(str(x) for x in (exc.context, exc.problem) if x) or "syntax error"
@@ -236,10 +275,10 @@ def read_document(path: str | os.PathLike) -> Document:
     json_data = _check_json(text, shown) if suffix == ".json" else None
     try:
         node = _compose_yaml(text, shown)
-    except VenueError:
-        if json_data is None:
+    except VenueError as exc:
+        if json_data is None or not exc.reason.startswith("YAML syntax error"):
             raise
-        return Document(shown, json_data, {(): (1, 1)})  # valid JSON the YAML composer dislikes: no positions
+        return Document(shown, json_data, {(): (1, 1)})  # valid JSON the YAML parser dislikes: no positions
     if node is None:
         raise VenueError("the venue file is empty", file=shown, path=(), allowed="a mapping with version, name, surfaces, projectors")
     builder = _Builder(shown)
