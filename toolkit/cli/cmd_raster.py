@@ -1,0 +1,111 @@
+"""``vstk raster``: render a scene straight into one perspective map (visual-sphere rasterizer)."""
+
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+from typing import Optional
+
+import typer
+
+from toolkit.errors import InputError
+
+
+def _size(text: str) -> tuple[int, int]:
+    try:
+        w, h = (int(p) for p in str(text).lower().split("x"))
+    except ValueError:
+        raise InputError(f"--size {text!r}: expected WIDTHxHEIGHT, e.g. 1280x720") from None
+    if w < 1 or h < 1 or w * h > 1 << 26:
+        raise InputError(f"--size {text!r}: width and height must be >= 1 and W*H <= 2^26")
+    return w, h
+
+
+def _vec3(text: str, what: str):
+    try:
+        v = [float(p) for p in str(text).split(",")]
+    except ValueError:
+        v = []
+    if len(v) != 3:
+        raise InputError(f"{what} {text!r}: expected X,Y,Z in metres, e.g. 0,0,1.2")
+    return v
+
+
+def register(app: typer.Typer) -> None:
+    @app.command("raster")
+    def raster_cmd(
+        map_: str = typer.Option(..., "--map", help="perspective model spec (e.g. 'fisheye:fov=180') or map EXR"),
+        scene: str = typer.Option("builtin:demo", "--scene", help="scene JSON, mesh file or builtin:demo"),
+        eye: str = typer.Option("0,0,0", "--eye", help="eye position X,Y,Z (world metres)"),
+        output: Path = typer.Option(..., "--output", "-o", help="OUT.png (colour) or OUT.exr (R,G,B colour, A coverage, Z distance)"),
+        size: Optional[str] = typer.Option(None, "--size", help="WIDTHxHEIGHT (needed with a model spec)"),
+        step: str = typer.Option("pstep", "--step", help="bstep | pstep | gpstep"),
+        hsr: str = typer.Option("depth", "--hsr", help="depth | front-to-back | sum"),
+        tile: int = typer.Option(16, "--tile", help="tile size in pixels (4, 8, 16)"),
+        repeat: int = typer.Option(1, "--repeat", help="render N frames (timings after one warm-up frame)"),
+        timings: Optional[Path] = typer.Option(None, "--timings", help="write steady-state frame times to this JSON"),
+        reference: bool = typer.Option(False, "--reference", help="use the float64 numpy reference (small maps)"),
+    ) -> None:
+        """Render a scene into a perspective map (a domemaster or a 360 frame from a 3D scene).
+
+        The map's directions are taken as directions in the scene's frame, from the eye at --eye.
+        """
+        import numpy as np
+
+        from toolkit.raster.map_input import load_map
+        from toolkit.raster.reference import check_options
+        from toolkit.raster.scene import load_scene
+
+        check_options(step, hsr)
+        if output.suffix.lower() not in (".png", ".exr"):
+            raise InputError(f"-o {output}: allowed outputs are .png and .exr")
+        if repeat < 1:
+            raise InputError(f"--repeat {repeat}: must be >= 1")
+        wh = _size(size) if size else None
+        dirs, valid = load_map(map_, wh)
+        sc = load_scene(scene)
+        e = np.asarray(_vec3(eye, "--eye"))
+        frame_ms = []
+        renderer = "numpy float64 reference"
+        if reference:
+            for _ in range(repeat + (1 if repeat > 1 else 0)):
+                t0 = time.perf_counter()
+                from toolkit.raster.reference import rasterize_reference
+
+                res = rasterize_reference(sc, dirs, valid, e, step=step, hsr=hsr)
+                frame_ms.append(1e3 * (time.perf_counter() - t0))
+        else:
+            from toolkit.gl import gl_context, renderer_string
+            from toolkit.raster.gl_raster import Rasterizer
+
+            with gl_context() as ctx:
+                renderer = renderer_string(ctx)
+                with Rasterizer(ctx, dirs, valid, tile=tile) as r:
+                    n = repeat + (1 if repeat > 1 else 0)
+                    for i in range(n):
+                        t0 = time.perf_counter()
+                        res = r.render(sc, e, step, hsr, readback=(i == n - 1))
+                        frame_ms.append(1e3 * (time.perf_counter() - t0))
+        steady = frame_ms[1:] if len(frame_ms) > 1 else frame_ms
+        if output.suffix.lower() == ".exr":
+            from toolkit.io.exr import write_exr
+
+            c = np.asarray(res.color, dtype=np.float32)
+            write_exr(output, {"R": c[..., 0], "G": c[..., 1], "B": c[..., 2],
+                               "A": np.asarray(res.coverage, np.float32), "Z": np.asarray(res.depth, np.float32)},
+                      attributes={"vstk.map": map_, "vstk.scene": scene, "vstk.step": step, "vstk.hsr": hsr})
+        else:
+            from toolkit.io.images import write_image
+
+            write_image(output, np.clip(res.color, 0.0, 1.0))
+        typer.echo(f"wrote {output} ({valid.shape[1]}x{valid.shape[0]}, {sc.triangle_count} triangles, "
+                   f"{step}, {hsr}, {np.median(steady):.1f} ms/frame)")
+        if timings is not None:
+            doc = {"frame_ms": steady, "median_ms": float(np.median(steady)), "renderer": renderer,
+                   "triangles": sc.triangle_count, "primitives": int(len(res.prims)) if res.prims is not None else 0,
+                   "pixels": int(valid.size), "valid_pixels": int(valid.sum()),
+                   "size": [int(valid.shape[1]), int(valid.shape[0])], "step": step, "hsr": hsr, "tile": tile,
+                   "stages_ms": res.timings_ms}
+            timings.write_text(json.dumps(doc, indent=2))
+            typer.echo(f"wrote {timings}")
