@@ -63,3 +63,12 @@ def test_opencv_coefficient_order_matches_cv2():
     yd = y * radial + p1 * (r2 + 2 * y * y) + 2 * p2 * x * y + s3 * r2 + s4 * r2**2
     uv, _ = cv2.projectPoints(np.array([[x, y, 1.0]]), np.zeros(3), np.zeros(3), np.eye(3), d.coefficients())
     np.testing.assert_allclose(uv.reshape(2), [xd, yd], atol=1e-12)
+
+
+@pytest.mark.parametrize("module", ["toolkit.venue.lens", "toolkit.venue.pose", "toolkit.venue.errors"])
+def test_doctests(module):
+    import doctest
+    import importlib
+
+    result = doctest.testmod(importlib.import_module(module))
+    assert result.attempted > 0 and result.failed == 0

@@ -83,6 +83,13 @@ def test_models_are_frozen(write_venue, base_text):
     ("name: mirror\n", "name: dome\n", ("projectors", 0, "mirror"), "no mirror named 'mirror'"),
     ("name: proj", "name: 'bad name'", ("projectors", 0, "name"), "not a valid name"),
     ("version: 1", "version: 2", ("version",), "allowed: 1"),
+    ("version: 1", "version: true", ("version",), "unsupported format version true"),
+    ("version: 1", "version: '1'", ("version",), "unsupported format version the string '1'"),
+    ("    lens:\n      type: pinhole\n      throw_ratio: 1.8\n", "    lens:\n", ("projectors", 0, "lens"),
+     "allowed: a mapping with type: pinhole, fisheye"),
+    ("effects:", "content: {scene: scenes/x.glb}\neffects:", ("content", "scene"), "not found"),
+    ("effects:", "content: {scene: ../x.glb}\neffects:", ("content", "scene"), "contains '..'"),
+    ("effects:", "content: {scene: 'builtin:Demo'}\neffects:", ("content", "scene"), "not a builtin scene name"),
     ("effects: [mirror, inverse_square]", "effects: mirror", ("effects",), "expected a list"),
 ])
 def test_schema_rules(write_venue, base_text, old, new, path, fragment):

@@ -37,7 +37,7 @@ def focal_px_from_fov(fov_deg: float, resolution, fov_type: str = "horizontal") 
     """
     if not 0.0 < fov_deg < 180.0:
         raise ValueError(f"fov_deg {fov_deg} outside (0, 180)")
-    return _extent(resolution, fov_type) / (2.0 * np.tan(np.radians(fov_deg) / 2.0))
+    return float(_extent(resolution, fov_type) / (2.0 * np.tan(np.radians(fov_deg) / 2.0)))
 
 
 def fov_from_focal_px(focal_px: float, resolution, fov_type: str = "horizontal") -> float:

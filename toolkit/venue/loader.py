@@ -348,6 +348,7 @@ def _message(err: dict, path: tuple) -> tuple[str, str | None, tuple]:
     if typ == "literal_error":
         choices = _quoted_choices(str(ctx.get("expected", "")))
         hint = closest(str(value), choices)
+        hint = None if hint == str(value) else hint
         return (f"{describe(value)} is not allowed" + (f"; did you mean {hint!r}?" if hint else ""),
                 ", ".join(choices), path)
     if typ in ("greater_than", "greater_than_equal", "less_than", "less_than_equal"):
@@ -367,8 +368,12 @@ def _message(err: dict, path: tuple) -> tuple[str, str | None, tuple]:
         return f"expected a string, got {describe(value)}", "a quoted or plain string", path
     if typ == "string_pattern_mismatch":
         return f"{value!r} is not a valid name", "letters, digits, '_', '.', '-' (starting with a letter or digit, at most 64)", path
-    if typ in ("model_type", "model_attributes_type", "dict_type"):
-        return f"expected a mapping, got {describe(value)}", "a mapping of keys", path
+    if typ in ("model_type", "model_attributes_type", "dict_type", "model_attributes_type"):
+        key_name = next((p for p in reversed(path) if isinstance(p, str)), "")
+        tags = TAGS_BY_KEY.get(key_name)
+        allowed = f"a mapping with type: {', '.join(tags)}" if tags and key_name != "distortion" else (
+            f"a mapping with model: {', '.join(tags)}" if tags else "a mapping of keys")
+        return f"expected a mapping, got {describe(value)}", allowed, path
     if typ in ("value_error", "assertion_error"):
         return err["msg"].removeprefix("Value error, ").removeprefix("Assertion failed, "), None, path
     return err["msg"], None, path

@@ -16,8 +16,9 @@ look_at form
 yaw/pitch/roll form
     ``yaw_deg = pitch_deg = 0`` looks along world +Y with picture-up = world +Z. ``yaw_deg`` turns
     the optical axis counter-clockwise about world +Z (seen from above: +90 looks along -X);
-    ``pitch_deg`` raises it towards +Z (+90 looks straight up, picture-up then points along the
-    yawed -Y... i.e. backwards); applied yaw first, then pitch, then roll.
+    ``pitch_deg`` raises it towards +Z (+90 looks straight up; picture-up then points backwards,
+    along the yawed -Y); applied yaw first, then pitch, then roll. Forward is
+    ``(-sin yaw cos pitch, cos yaw cos pitch, sin pitch)``, picture-right ``(cos yaw, sin yaw, 0)``.
 roll_deg (both forms)
     rotation about the optical axis, right-handed about the projector's +Z: a positive roll turns
     the picture clockwise as seen from behind the projector (picture-right moves towards

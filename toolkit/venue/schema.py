@@ -615,6 +615,14 @@ class Venue(VenueModel):
     _base_dir: Path | None = PrivateAttr(default=None)
     _locations: dict = PrivateAttr(default_factory=dict)
 
+    @field_validator("version", mode="before")
+    @classmethod
+    def _version(cls, v: Any) -> Any:
+        if isinstance(v, bool) or v != 1 or not isinstance(v, int):
+            raise fail(f"unsupported format version {describe(v) if not isinstance(v, int) or isinstance(v, bool) else v}",
+                       allowed="1")
+        return v
+
     @field_validator("effects", mode="before")
     @classmethod
     def _effects_list(cls, v: Any) -> Any:
