@@ -240,3 +240,17 @@ def test_glb_with_external_buffer(tmp_path, mutate, validate_fails):
 def test_1e3_is_a_number(mutate, run_cli):
     code, _, err = run_cli("validate", mutate("lumens: 3000", "lumens: 3e3"))
     assert (code, err) == (0, "")
+
+
+def test_validate_several_files_stops_at_first_bad(run_cli, mutate):
+    bad = mutate("radius_m: 2.5", "radius_m: -1")
+    code, out, err = run_cli("validate", VENUES[0], bad, VENUES[1])
+    assert code == 2
+    assert out.count(": OK") == 1
+    assert err.count("\n") == 1 and "surfaces[0].radius_m: -1 is out of range (allowed: a value > 0)" in err
+
+
+def test_mesh_symlink_loop(tmp_path, mutate, validate_fails):
+    os.symlink(tmp_path / "loop.obj", tmp_path / "loop.obj")
+    got = validate_fails(_mesh_venue(mutate, "loop.obj"))
+    assert got["path"] == "surfaces[0].file"

@@ -1,15 +1,18 @@
-"""``vstk validate VENUE``: check a venue file and every file it references; exit 0 or 2."""
+"""``vstk validate VENUE...``: check venue files and every file they reference; exit 0 or 2."""
 
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Optional
+from typing import List, Optional
 
 import typer
 
 
 def validate_venue(path: Path):
-    """Load the venue and build every surface and mirror mesh (catches malformed mesh files)."""
+    """Load the venue and build every surface and mirror mesh (catches malformed mesh files).
+
+    Returns the Venue; raises VenueError (one line ``FILE:LINE:COL: key.path: ...``) otherwise.
+    """
     from toolkit.venue import load_venue
     from toolkit.venue.geometry import venue_meshes
 
@@ -21,12 +24,13 @@ def validate_venue(path: Path):
 def register(app: typer.Typer) -> None:
     @app.command("validate")
     def validate(
-        venue: Optional[Path] = typer.Argument(None, help="venue file (.yaml/.yml/.json); default: the built-in mirror-dome"),
+        venues: Optional[List[Path]] = typer.Argument(
+            None, help="venue files (.yaml/.yml/.json); default: the built-in mirror-dome"),
     ) -> None:
-        """Validate a venue file; prints one line, exits 0 when valid and 2 otherwise."""
+        """Validate venue files: one OK line each, or exit 2 with one error line at the first bad one."""
         from toolkit.venue import default_venue_path
 
-        path = venue if venue is not None else default_venue_path()
-        v = validate_venue(path)
-        typer.echo(f"{path}: OK: venue {v.name!r}: {len(v.projectors)} projector(s), {len(v.surfaces)} surface(s), "
-                   f"{len(v.mirrors)} mirror(s)")
+        for path in venues or [default_venue_path()]:
+            v = validate_venue(path)
+            typer.echo(f"{path}: OK: venue {v.name!r}: {len(v.projectors)} projector(s), {len(v.surfaces)} surface(s), "
+                       f"{len(v.mirrors)} mirror(s)")

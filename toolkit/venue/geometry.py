@@ -166,7 +166,10 @@ def load_mesh_file(source: S.MeshSource, base_dir: Path):
     """
     trimesh = _trimesh()
     path = check_mesh_file(Path(base_dir), source.file)
-    data = path.read_bytes()
+    try:
+        data = path.read_bytes()
+    except OSError as exc:
+        raise MeshFileError(f"{source.file!r} cannot be read: {exc.strerror or exc}", allowed="a readable mesh file") from None
     ftype = path.suffix.lower().lstrip(".")
     kwargs = {"skip_materials": True} if ftype == "obj" else {}
     try:

@@ -69,8 +69,11 @@ def _read_capped(path: Path, shown: str) -> bytes:
     if size > MAX_VENUE_BYTES:
         raise VenueError(f"venue file is {size} bytes, over the cap of {MAX_VENUE_BYTES}", file=shown,
                          allowed=f"files up to {MAX_VENUE_BYTES} bytes; put big geometry in mesh files")
-    with open(path, "rb") as fh:
-        data = fh.read(MAX_VENUE_BYTES + 1)
+    try:
+        with open(path, "rb") as fh:
+            data = fh.read(MAX_VENUE_BYTES + 1)
+    except OSError as exc:
+        raise VenueError(f"cannot read the venue file: {exc.strerror or exc}", file=shown) from None
     if len(data) > MAX_VENUE_BYTES:
         raise VenueError(f"venue file is over the cap of {MAX_VENUE_BYTES} bytes", file=shown)
     return data
@@ -321,6 +324,12 @@ def _quoted_choices(expected: str) -> list[str]:
     return re.findall(r"'([^']*)'", expected) or re.findall(r"(\w+)", expected)
 
 
+def _num_text(v: Any) -> str:
+    if isinstance(v, float) and v.is_integer() and abs(v) < 1e15:
+        return str(int(v))
+    return repr(v) if isinstance(v, (int, float)) else str(v)
+
+
 def _message(err: dict, path: tuple) -> tuple[str, str | None, tuple]:
     """(message, allowed, path) of one pydantic error dict."""
     from toolkit.venue.schema import TAGS_BY_KEY, describe
@@ -354,7 +363,7 @@ def _message(err: dict, path: tuple) -> tuple[str, str | None, tuple]:
     if typ in ("greater_than", "greater_than_equal", "less_than", "less_than_equal"):
         op = {"greater_than": ">", "greater_than_equal": ">=", "less_than": "<", "less_than_equal": "<="}[typ]
         bound = next(iter(ctx.values()), "")
-        return f"{value!r} is out of range", f"a value {op} {bound}", path
+        return f"{_num_text(value)} is out of range", f"a value {op} {_num_text(bound)}", path
     if typ in ("too_short", "too_long"):
         n = ctx.get("actual_length")
         lim = ctx.get("min_length") if typ == "too_short" else ctx.get("max_length")

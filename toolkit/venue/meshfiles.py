@@ -32,7 +32,10 @@ class MeshFileError(InputError):
 def resolve_inside(base_dir: Path, rel: str) -> Path:
     """``base_dir / rel`` resolved; MeshFileError if it leaves ``base_dir`` (e.g. through a symlink)."""
     base = Path(base_dir).resolve()
-    target = (base / rel).resolve()
+    try:
+        target = (base / rel).resolve()
+    except (OSError, RuntimeError) as exc:  # a symlink loop
+        raise MeshFileError(f"{rel!r} cannot be resolved: {exc}", allowed="a path without symlink loops") from None
     if target != base and base not in target.parents:
         raise MeshFileError(f"{rel!r} resolves to {str(target)!r}, outside the venue folder {str(base)!r}",
                             allowed="files inside the venue folder (no symlinks leading out)")
@@ -140,8 +143,11 @@ def check_mesh_file(base_dir: Path, rel: str) -> Path:
     """Resolve and pre-check a mesh file (size and face budget, before loading); return its path."""
     import toolkit.venue.meshfiles as limits  # read the caps at call time (tests lower them)
 
-    target = _regular(base_dir, rel, limits.MAX_MESH_BYTES)
-    faces = count_faces(target)
+    try:
+        target = _regular(base_dir, rel, limits.MAX_MESH_BYTES)
+        faces = count_faces(target)
+    except OSError as exc:
+        raise MeshFileError(f"{rel!r} cannot be read: {exc.strerror or exc}", allowed="a readable mesh file") from None
     if faces > limits.MAX_MESH_FACES:
         raise MeshFileError(f"{rel!r} has {faces} faces, over the budget of {limits.MAX_MESH_FACES}",
                             allowed=f"at most {limits.MAX_MESH_FACES} faces (decimate the mesh)")
@@ -154,4 +160,7 @@ def check_scene_file(base_dir: Path, rel: str) -> Path:
     """Resolve and pre-check a content scene file."""
     import toolkit.venue.meshfiles as limits
 
-    return _regular(base_dir, rel, limits.MAX_SCENE_BYTES)
+    try:
+        return _regular(base_dir, rel, limits.MAX_SCENE_BYTES)
+    except OSError as exc:
+        raise MeshFileError(f"{rel!r} cannot be read: {exc.strerror or exc}", allowed="a readable file") from None
