@@ -218,8 +218,14 @@ def _counting_composer():
 
 
 def _compose_yaml(text: str, file: str):
-    from ruamel.yaml import YAML
-    from ruamel.yaml.error import MarkedYAMLError, YAMLError
+    try:
+        from ruamel.yaml import YAML
+        from ruamel.yaml.error import MarkedYAMLError, YAMLError
+    except ImportError:  # pragma: no cover - the lock file pins it
+        from toolkit.errors import BackendUnavailable
+
+        raise BackendUnavailable("reading venue files needs ruamel.yaml (a YAML 1.2 parser): "
+                                 "pip install 'ruamel.yaml>=0.18' or run `make setup`") from None
 
     yaml = YAML(typ="safe", pure=True)
     yaml.Composer = _counting_composer()
