@@ -52,7 +52,8 @@ def convert_video(src: Path, dst: Path, from_spec, to_spec, size, filter: str) -
 def register(app: typer.Typer) -> None:
     @app.command("convert")
     def convert_cmd(
-        source: Path = typer.Argument(..., help="input picture (PNG, JPEG, EXR) or video (MP4, AVI, MOV, MKV)"),
+        source: Path = typer.Argument(..., help="input picture (PNG, JPEG, EXR), video (MP4, AVI, MOV, MKV) "
+                                      "or builtin:grid (an equirect test picture)"),
         from_spec: str = typer.Option(..., "--from", help="model of the input, e.g. 'equirect'"),
         to_spec: str = typer.Option(..., "--to", help="model of the output, e.g. 'dome'"),
         size: str = typer.Option(..., "--size", "-s", help="output WIDTHxHEIGHT"),
@@ -69,6 +70,14 @@ def register(app: typer.Typer) -> None:
             raise InputError(f"--filter {filter!r}: unknown (allowed: {', '.join(FILTERS)})")
         src_model, dst_model = parse_model(from_spec), parse_model(to_spec)
         wh = parse_size(size)
+        if str(source) in ("builtin:grid",):
+            from toolkit.io import write_image
+            from toolkit.projection.pattern import equirect_test_pattern
+
+            out, cov = convert_image(equirect_test_pattern(), src_model, dst_model, wh, filter)
+            write_image(output, out)
+            typer.echo(f"wrote {output} ({wh[0]}x{wh[1]}, builtin:grid -> {dst_model.spec()}, filter {filter})")
+            return
         if not source.is_file():
             raise InputError(f"{source}: no such file")
         if source.suffix.lower() in VIDEO_SUFFIXES:
