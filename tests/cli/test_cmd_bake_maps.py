@@ -56,3 +56,16 @@ def test_maps_rejects_a_bad_viewer_and_plan_lists_skips(run_cli, tiny_venue, tmp
     code, out, err = run_cli("plan", venue)
     assert code == 0 and "skip" in out and "'blend' not in effects" in out
     assert "mirror_normal" in out and "to run" in out
+
+
+def test_export_bourke_and_mpcdi_from_the_cli(run_cli, tiny_venue, tmp_path):
+    venue = tiny_venue("panorama")
+    code, out, err = run_cli("export", venue, "--format", "bourke", "-o", tmp_path / "e" / "pano.data", "--grid", "9x5")
+    assert code == 0, err
+    written = sorted(p.name for p in (tmp_path / "e").glob("*.data"))
+    assert written == ["pano_p1.data", "pano_p2.data", "pano_p3.data", "pano_p4.data"]
+    assert (tmp_path / "e" / "pano_p1.data").read_text().splitlines()[:2] == ["2", "9 5"]
+    code, out, err = run_cli("export", venue, "--format", "mpcdi", "-o", tmp_path / "e" / "pano.zip")
+    assert code == 0 and "pano.zip" in out
+    code, out, err = run_cli("export", venue, "--format", "obj", "-o", tmp_path / "x")
+    assert code == 2 and "allowed bourke, mpcdi" in err
