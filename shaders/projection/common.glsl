@@ -30,3 +30,14 @@ float vstk_asin(float x) {
     x = clamp(x, -1.0, 1.0);
     return vstk_atan2(x, sqrt(max((1.0 - x) * (1.0 + x), 0.0)));
 }
+
+// picture coordinates inside [0, 1]^2 up to rounding, clamped (twin: base._inside); z = validity
+vec3 vstk_inside(vec2 st, bool ok) {
+    ok = ok && !any(isnan(st)) && !any(isinf(st)) && all(greaterThanEqual(st, vec2(-1e-6))) && all(lessThanEqual(st, vec2(1.0 + 1e-6)));
+    return ok ? vec3(clamp(st, 0.0, 1.0), 1.0) : vec3(0.0);
+}
+
+// view coordinates -> picture coordinates (twin: ViewModel.f_to_st)
+vec2 vstk_f_to_st(vec2 f, vec2 aov_scale) {
+    return 0.5 * (f / aov_scale + 1.0);
+}

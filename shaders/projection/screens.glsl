@@ -27,3 +27,41 @@ vec4 vstk_vr_unproject(dvec2 st_d, vec4 p[4]) {
     float g = (1.0 + p[0].z * r2 + p[0].w * r2 * r2) / p[1].x;
     return vstk_finish(vec3(fx * g, fy * g, p[0].x), r <= p[1].y);
 }
+
+// direction -> picture (twin: NScreen.project); v unit
+vec3 vstk_nscreen_project(vec3 v, vec4 p[4]) {
+    int n = int(p[0].x + 0.5);
+    for (int i = 0; i < n; ++i) {
+        float yaw = (float(i) + 0.5 * (1.0 - float(n))) * p[0].y;
+        float c = cos(yaw), s = sin(yaw);
+        float lx = v.x * c - v.z * s, lz = v.x * s + v.z * c;
+        if (lz <= 0.0) continue;
+        float sl = 0.5 * (lx / lz / p[0].z + 1.0);
+        float tl = 0.5 * (v.y / lz / p[0].z * p[0].w + 1.0);
+        if (sl >= -1e-6 && sl <= 1.0 + 1e-6 && tl >= -1e-6 && tl <= 1.0 + 1e-6)
+            return vstk_inside(vec2((float(i) + clamp(sl, 0.0, 1.0)) / float(n), tl), true);
+    }
+    return vec3(0.0);
+}
+
+// p[1].w = 1 for the right eye; p[2].x = largest invertible distorted radius (twin: VRSideBySide.project)
+vec3 vstk_vr_project(vec3 v, vec4 p[4]) {
+    if (v.z <= 0.0) return vec3(0.0);
+    float k1 = p[0].z, k2 = p[0].w, norm = p[1].x, rmax = p[1].y;
+    vec2 g = v.xy / v.z * p[0].x;
+    float rd = length(g);
+    if (rd > p[2].x) return vec3(0.0);
+    float r = rd;
+    for (int it = 0; it < 30; ++it) {
+        float r2 = r * r;
+        float f = r * (1.0 + k1 * r2 + k2 * r2 * r2) / norm - rd;
+        float d = (1.0 + 3.0 * k1 * r2 + 5.0 * k2 * r2 * r2) / norm;
+        r = clamp(r - f / d, 0.0, rmax);
+    }
+    float ratio = rd > 0.0 ? r / rd : norm;
+    bool right = p[1].w > 0.5;
+    float centre = 0.5 + (right ? 0.5 : -0.5) * p[0].y;
+    vec2 st = vec2(centre + g.x * ratio / p[1].z, 0.5 * (g.y * ratio + 1.0));
+    bool half_ok = right ? st.x >= 0.5 : st.x <= 0.5;
+    return vstk_inside(st, half_ok);
+}

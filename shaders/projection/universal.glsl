@@ -45,3 +45,36 @@ vec4 vstk_universal_unproject(dvec2 st_d, vec4 p[4]) {
     float s_over_r = r < 1e-20 ? t0 : sin(theta) / r;
     return vstk_finish(vec3(f.x * s_over_r, f.y * s_over_r / m, cos(theta)), ok);
 }
+
+// direction -> picture, the exact inverse of eq. (24) (twin: UniversalModel._project_f); v unit
+vec3 vstk_universal_project(vec3 v, vec4 p[4]) {
+    float k = p[0].z, h = p[0].w, l = p[1].x, m = p[1].y, t0 = p[1].z, ck = p[1].w;
+    vec3 w = vec3(v.x, m * v.y, v.z);
+    float rho = sqrt(w.x * w.x + l * w.y * w.y);
+    float n = length(vec2(rho, w.z));
+    float theta = vstk_atan2(rho, w.z);
+    bool ok = n > 0.0;
+    float r;
+    if (abs(k) < VSTK_SERIES_K) {
+        float c = k * k * (theta * theta - h * h);
+        r = theta / h * (1.0 + (k >= 0.0 ? c / 3.0 : -c / 6.0));
+    } else if (k > 0.0) {
+        ok = ok && k * theta < 0.5 * VSTK_PI;
+        r = tan(k * theta) / ck;
+    } else {
+        ok = ok && -k * theta <= 0.5 * VSTK_PI * (1.0 + 2e-7);
+        r = sin(k * theta) / ck;
+    }
+    bool axis = rho <= 1e-7 * n;
+    bool ring = axis && w.z <= 0.0;
+    vec2 f;
+    if (ring) {
+        f = vec2(r, 0.0);
+        ok = ok && l > 0.0;
+    } else if (axis) {
+        f = w.xy / (t0 * n);
+    } else {
+        f = w.xy * (r / rho);
+    }
+    return vstk_inside(vstk_f_to_st(f, p[0].xy), ok);
+}

@@ -87,3 +87,19 @@ def test_convert_video(run_cli, tmp_path):
         frames.append(f)
     assert len(frames) == 3 and frames[0].shape == (32, 32, 3)
     assert abs(int(frames[2][16, 16, 0]) - 150) < 12 and frames[0][0, 0].max() < 12  # outside the circle: black
+
+
+def test_convert_builtin_grid(run_cli, tmp_path):
+    code, stdout, _ = run_cli("convert", "builtin:grid", "--from", "equirect", "--to", "cubemap", "--size", "192x32",
+                              "-o", tmp_path / "c.png")
+    assert code == 0 and "builtin:grid" in stdout
+    assert read_image(tmp_path / "c.png").shape == (32, 192, 3)
+
+
+def test_pattern_front_meridian_is_red():
+    from toolkit.projection.pattern import equirect_test_pattern
+
+    img = equirect_test_pattern((720, 360))
+    assert img.shape == (360, 720, 3) and img.dtype == np.float32
+    col = img[100:140, 359:361].reshape(-1, 3).mean(0)  # the prime meridian (front), above the equator
+    assert col[0] > 0.9 and col[1] < 0.3

@@ -57,3 +57,36 @@ def test_chunked_dispatch_matches_single(gl_ctx, monkeypatch):
 def test_params_are_float32_4x4():
     mid, p = gl_params("dome:tilt=10", (100, 100))
     assert mid == MODEL_IDS["dome"] and p.shape == (4, 4) and p.dtype == np.float32
+
+
+#: GLSL project vs numpy project, picture units (float32 st carries ~6e-8 of rounding)
+GLSL_PROJECT_ST = 1e-6
+
+
+@pytest.mark.parametrize("spec", SPECS)
+def test_glsl_project_matches_numpy(gl_ctx, spec, rng):
+    from toolkit.projection.gl import gl_project
+
+    v = rng.normal(size=(4000, 3))
+    v /= np.linalg.norm(v, axis=1, keepdims=True)
+    m = parse_model(spec)
+    size = (160, 100)
+    st, ok = m.project(v, size)
+    got, gok = gl_project(gl_ctx, m, v, size)
+    assert got.dtype == np.float32 and np.all(np.isfinite(got)) and np.all(got[~gok] == 0)
+    assert np.sum(ok != gok) <= 4  # only where float32 rounding decides an edge
+    both = ok & gok
+    assert both.sum() > 200
+    assert np.abs(st[both] - got[both]).max() <= GLSL_PROJECT_ST
+
+
+def test_glsl_project_round_trips_the_glsl_map(gl_ctx):
+    from toolkit.projection.gl import gl_project
+
+    size = (96, 64)
+    d, ok = gl_perspective_map(gl_ctx, "universal:fov=250,k=0.2,l=0.7,s=0.9", size)
+    st, ok2 = gl_project(gl_ctx, "universal:fov=250,k=0.2,l=0.7,s=0.9", d, size)
+    from toolkit.projection import pixel_centres
+
+    assert ok2[ok].all()
+    assert np.abs(st - pixel_centres(size))[ok].max() < 2e-6

@@ -13,7 +13,7 @@ import numpy as np
 from toolkit.projection.base import _size, aov_scale
 from toolkit.projection.spec import parse_model
 
-__all__ = ["gl_perspective_map", "gl_params", "MODEL_IDS", "CHUNK_PIXELS"]
+__all__ = ["gl_perspective_map", "gl_project", "gl_params", "MODEL_IDS", "CHUNK_PIXELS"]
 
 MODEL_IDS = {"universal": 1, "rectilinear": 1, "stereographic": 1, "fisheye": 1, "equisolid": 1,
              "orthographic": 1, "panorama": 2, "dome": 3, "equirect": 4, "cubemap": 5, "nscreen": 6, "vr": 7,
@@ -47,36 +47,42 @@ def gl_params(model, size):
         idx = ["rludfb".index(c) for c in model.params["order"]]
         p[0] = idx[:4]
         p[1, :2] = idx[4:]
+        slot = [model.params["order"].index(c) for c in "rludfb"]
+        p[2] = slot[:4]
+        p[3, :2] = slot[4:]
     elif name == "nscreen":
         p[0] = [model.n, model.omega, model.tan_h, w / (model.n * h)]
     elif name == "vr":
         p[0] = [model.cot, model.params["ipd"], model.k1, model.k2]
-        p[1] = [model.norm, min(model.r_max, 1e30), 2.0 * w / h, 0]
+        p[1] = [model.norm, min(model.r_max, 1e30), 2.0 * w / h, 1.0 if model.params["eye"] == "right" else 0.0]
+        p[2, 0] = min(model.rd_max, 1e30)
     elif name == "spherelens":
         p[0] = [*aov_scale(model.fov_type(), size), model.c, 0]
     elif name == "ellipsoid":
         p[0] = [*aov_scale(model.fov_type(), size), model.c, model.c_over_a]
-        p[1, 0] = model.b_over_a
+        p[1, :3] = [model.b_over_a, model.a, model.b]
     elif name == "oblique":
         p[0] = [*aov_scale(model.fov_type(), size), model.d, model.ext]
         p[1, :3] = model.l_
         p[2, :3] = model.m_
+        p[3, :3] = model.n_
     elif name == "offaxis":
         p[0, :3], p[1, :3], p[2, :3], p[3, :3] = model.tl, model.u, model.v, model.eye
     return MODEL_IDS[name], p.astype(np.float32)
 
 
-_PROGRAMS: "dict[int, object]" = {}
+_PROGRAMS: "dict[tuple[int, str], object]" = {}
 
 
-def _program(ctx):
+def _program(ctx, name="projection/map.comp"):
     from toolkit.gl import load_shader
 
-    key = id(ctx)
+    key = (id(ctx), name)
     prog = _PROGRAMS.get(key)
     if prog is None or getattr(prog, "ctx", ctx) is not ctx:
-        prog = load_shader(ctx, "projection/map.comp")
-        _PROGRAMS.clear()  # one context at a time; never keep a released one
+        if any(k[0] != id(ctx) for k in _PROGRAMS):
+            _PROGRAMS.clear()  # one context at a time; never keep a released one
+        prog = load_shader(ctx, name)
         _PROGRAMS[key] = prog
     return prog
 
@@ -121,3 +127,49 @@ def gl_perspective_map(ctx, model_or_spec, size):
     dirs = np.where(valid[..., None], out[..., :3], np.float32(0))
     dirs = np.where(np.isfinite(dirs), dirs, np.float32(0))
     return np.ascontiguousarray(dirs), valid
+
+
+def gl_project(ctx, model_or_spec, dirs, size):
+    """Directions to picture coordinates with the GLSL twins (``vstk_project``), float32.
+
+    Parameters
+    ----------
+    ctx : moderngl.Context
+    model_or_spec : PerspectiveModel or str
+    dirs : (..., 3) float
+        Directions in the model's frame (any length).
+    size : (int, int)
+        ``(width, height)``.
+
+    Returns
+    -------
+    st : (..., 2) float32
+        0 where invalid.
+    valid : (...,) bool
+    """
+    v = np.asarray(dirs, dtype=np.float32)
+    shape = v.shape[:-1]
+    flat = np.zeros((int(np.prod(shape, dtype=np.int64)), 4), dtype=np.float32)
+    flat[:, :3] = np.where(np.isfinite(v), v, 0.0).reshape(-1, 3)
+    model_id, params = gl_params(model_or_spec, size)
+    prog = _program(ctx, "projection/project.comp")
+    prog["u_model"].value = model_id
+    prog["u_p"].write(params.tobytes())
+    out = np.empty((flat.shape[0], 4), dtype=np.float32)
+    step = CHUNK_PIXELS
+    for i0 in range(0, flat.shape[0], step):
+        part = flat[i0:i0 + step]
+        src = ctx.buffer(part.tobytes())
+        dst = ctx.buffer(reserve=part.nbytes)
+        try:
+            src.bind_to_storage_buffer(0)
+            dst.bind_to_storage_buffer(1)
+            prog["u_count"].value = part.shape[0]
+            prog.run(group_x=(part.shape[0] + 63) // 64)
+            out[i0:i0 + part.shape[0]] = np.frombuffer(dst.read(), dtype=np.float32).reshape(-1, 4)
+        finally:
+            src.release()
+            dst.release()
+    valid = (out[:, 2] > 0.5) & np.all(np.isfinite(v.reshape(-1, 3)), axis=-1)
+    st = np.where(valid[:, None], out[:, :2], np.float32(0))
+    return st.reshape(shape + (2,)), valid.reshape(shape)
