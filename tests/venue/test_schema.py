@@ -143,3 +143,42 @@ def test_json_schema_covers_the_examples():
     bad = read_document(DEFAULT_VENUE).data
     bad["surfaces"][0]["radius"] = 1.0
     assert list(validator.iter_errors(bad))
+
+
+@pytest.mark.parametrize("name", ["mirror-dome", "fisheye-dome", "room-mapping", "panorama", "cave"])
+def test_to_dict_round_trip(tmp_path, name):
+    import json
+    import shutil
+
+    from toolkit.venue.hashing import venue_hash_parts
+
+    v = load_venue(REPO / "venues" / f"{name}.yaml")
+    shutil.copytree(REPO / "venues" / "meshes", tmp_path / "meshes")
+    p = tmp_path / f"{name}.json"
+    p.write_text(json.dumps(v.to_dict(), indent=1))
+    w = load_venue(p)
+    assert w.model_dump() == v.model_dump()  # (== also compares source_path, a private attribute)
+    assert venue_hash_parts(w) == venue_hash_parts(v)
+    full = tmp_path / "full.json"
+    full.write_text(json.dumps({**v.to_dict(), "viewer": v.viewer.model_dump(mode="json", exclude_none=True)}))
+    assert load_venue(full).model_dump() == v.model_dump()
+
+
+def test_explicit_null_is_absent(write_venue, base_text):
+    v = load_venue(write_venue(base_text.replace("      up: [0, 0, 1]\n", "      up: [0, 0, 1]\n      yaw_deg: null\n")))
+    assert v.projectors[0].pose.form() == "look_at"
+
+
+@pytest.mark.parametrize("suffix", [".yaml", ".json"])
+def test_save_venue_round_trip(tmp_path, suffix):
+    import shutil
+
+    from toolkit.venue.writer import save_venue
+
+    shutil.copytree(REPO / "venues" / "meshes", tmp_path / "meshes")
+    for name in ("cave", "room-mapping", "mirror-dome"):
+        v = load_venue(REPO / "venues" / f"{name}.yaml")
+        p = save_venue(v, tmp_path / f"{name}{suffix}")
+        assert load_venue(p).model_dump() == v.model_dump()
+    with pytest.raises(InputError, match="unknown venue file type"):
+        save_venue(v, tmp_path / "x.txt")

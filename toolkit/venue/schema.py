@@ -461,7 +461,7 @@ class Pose(VenueModel):
 
     @model_validator(mode="after")
     def _form(self) -> "Pose":
-        given = self.model_fields_set
+        given = {k for k in self.model_fields_set if getattr(self, k) is not None}  # an explicit null is absent
         forms = "position + look_at [+ up, roll_deg], position + yaw_deg/pitch_deg/roll_deg, or world_from_projector"
         if self.world_from_projector is not None:
             extra = [k for k in ("position", "look_at", "up", "yaw_deg", "pitch_deg", "roll_deg") if k in given]
@@ -646,6 +646,13 @@ class Venue(VenueModel):
                 raise fail(f"no mirror named {p.mirror!r}" + (f"; did you mean {hint!r}?" if hint else ""),
                            key=f"projectors/{i}/mirror", allowed=", ".join(mirror_names) or "no mirrors are defined")
         return self
+
+    def to_dict(self) -> dict:
+        """JSON-ready plain data of this venue (defaults left out) that loads back to an equal venue."""
+        data = self.model_dump(mode="json", exclude_defaults=True)
+        if "effects" in data:  # a frozenset: write it in the documented order, the same every run
+            data["effects"] = [e for e in EFFECTS if e in self.effects]
+        return data
 
     # -- where it came from
     @property
