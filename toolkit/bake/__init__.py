@@ -1,1 +1,17 @@
-"""Bake: what every projector pixel lights (world position, normals, mirror, path length, ids)."""
+"""Bake: what every projector pixel lights (world position, normals, mirror, path length, ids).
+
+Public API::
+
+    bake_venue(venue, out_dir, force=False, geometry="exact") -> BakeResult   # cached, crash-safe
+    bake_projector(venue, projector, scene=None, geometry="exact") -> ProjectorBake
+    build_trace_scene(venue, geometry="exact") -> TraceScene                  # reuse across bakes
+    plan_venue(venue, bake_dir=None) -> list[PlanStep]                        # what runs and why
+"""
+
+from toolkit.bake.cache import BakeResult, bake_venue
+from toolkit.bake.passes import ProjectorBake, bake_projector, bake_rays, read_pass_files
+from toolkit.bake.plan import COUNTERS, plan_venue, reset_counters
+from toolkit.bake.scene import build_trace_scene
+
+__all__ = ["BakeResult", "COUNTERS", "ProjectorBake", "bake_projector", "bake_rays", "bake_venue",
+           "build_trace_scene", "plan_venue", "read_pass_files", "reset_counters"]

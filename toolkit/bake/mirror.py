@@ -33,7 +33,7 @@ def normalize(v: np.ndarray) -> np.ndarray:
     [0.6, 0.0, 0.8]
     """
     v = np.asanyarray(v, dtype=np.float64)
-    n = np.linalg.norm(v, axis=-1, keepdims=True)
+    n = np.sqrt(np.einsum("...i,...i->...", v, v))[..., None]
     return np.divide(v, n, out=np.zeros_like(v), where=n > 0)
 
 

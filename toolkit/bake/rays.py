@@ -195,6 +195,11 @@ def rays_to_world(world_from_projector: np.ndarray, rays: LensRays):
     """Move rays to the world frame: ``(origins (n, 3), dirs (n, 3), valid (n,))`` flattened row-major."""
     m = np.asarray(world_from_projector, dtype=np.float64)
     rot, trans = m[:3, :3], m[:3, 3]
-    o = rays.origins.reshape(-1, 3) @ rot.T + trans
-    d = normalize(rays.dirs.reshape(-1, 3) @ rot.T)
+    o = _rotate(rays.origins.reshape(-1, 3), rot) + trans
+    d = normalize(_rotate(rays.dirs.reshape(-1, 3), rot))
     return o, d, rays.valid.reshape(-1)
+
+
+def _rotate(v: np.ndarray, rot: np.ndarray) -> np.ndarray:
+    """``v @ rot.T`` for (n, 3) rows, as three axpys (numpy's small-matrix matmul is slow here)."""
+    return v[:, 0:1] * rot[:, 0] + v[:, 1:2] * rot[:, 1] + v[:, 2:3] * rot[:, 2]
