@@ -61,3 +61,18 @@ def test_mesh_bytes_are_hashed(tmp_path, write_venue, base_text):
     b = _h(write_venue, text)
     assert a["surfaces"] != b["surfaces"]
     assert a["projectors"] == b["projectors"] and a["mirrors"] == b["mirrors"]
+
+
+def test_missing_mesh_is_an_input_error(tmp_path, monkeypatch):
+    import pytest
+
+    from toolkit.errors import InputError
+    from toolkit.venue import Venue
+
+    monkeypatch.chdir(tmp_path)
+    v = Venue.model_validate({
+        "version": 1, "name": "x", "surfaces": [{"type": "mesh", "name": "m", "file": "gone.obj"}],
+        "projectors": [{"name": "p", "resolution": [64, 64], "pose": {"position": [0, 0, 0], "yaw_deg": 0},
+                        "lens": {"type": "pinhole", "throw_ratio": 1}}]})
+    with pytest.raises(InputError, match="gone.obj"):
+        venue_hash_parts(v)

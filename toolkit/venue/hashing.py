@@ -28,10 +28,17 @@ def _sha(obj: Any) -> str:
 
 
 def file_sha256(path: Path) -> str:
+    """sha256 hex of a file's bytes; MeshFileError (an InputError) when it cannot be read."""
+    from toolkit.venue.meshfiles import MeshFileError
+
     h = hashlib.sha256()
-    with open(path, "rb") as fh:
-        for chunk in iter(lambda: fh.read(1 << 20), b""):
-            h.update(chunk)
+    try:
+        with open(path, "rb") as fh:
+            for chunk in iter(lambda: fh.read(1 << 20), b""):
+                h.update(chunk)
+    except OSError as exc:
+        raise MeshFileError(f"{str(path)!r} cannot be read for hashing: {exc.strerror or exc}",
+                            allowed="an existing file inside the venue folder") from None
     return h.hexdigest()
 
 

@@ -240,6 +240,8 @@ class BoxSurface(VenueModel):
 class MeshSource(VenueModel):
     """Fields shared by mesh surfaces and mesh mirrors."""
 
+    type: Literal["mesh"]
+    name: Name
     file: StrictStr
     unit: Literal["m", "cm", "mm", "in", "ft"] = "m"
     up_axis: Literal["+Z", "-Z", "+Y", "-Y", "+X", "-X"] = "+Z"
@@ -261,8 +263,6 @@ class MeshSource(VenueModel):
 
 
 class MeshSurface(MeshSource):
-    type: Literal["mesh"]
-    name: Name
     flip_normals: StrictBool = False
 
 
@@ -301,8 +301,7 @@ class SphereMirror(VenueModel):
 
 
 class MeshMirror(MeshSource):
-    type: Literal["mesh"]
-    name: Name
+    """A mirror given as a triangle mesh; the reflecting side is the file's counter-clockwise side."""
 
 
 Mirror = Annotated[Union[SphereMirror, MeshMirror], Field(discriminator="type")]
