@@ -229,3 +229,46 @@ def test_property_direction_round_trip(spec, x, y, z):
         # at the rim of a hemispherical lens (v_z -> 0, asin/sqrt at 1) the inverse loses half the digits
         tol = 1e-9 if abs(v[2]) > 1e-6 else 1e-9 + 3e-8
         assert np.abs(d - v).max() <= tol
+
+
+# hypothesis over the parameter boxes of the parameterized non-universal models
+PARAM_BOXES = {
+    "dome": st.fixed_dictionaries({"compression": st.floats(-89, 90), "tilt": st.floats(-180, 180),
+                                   "offset": st.floats(-0.95, 0.95)}),
+    "ellipsoid": st.fixed_dictionaries({"a": st.floats(1e-6, 5), "b": st.floats(1e-6, 5), "fov": st.floats(1, 180)}),
+    "oblique": st.fixed_dictionaries({"yaw": st.floats(-80, 80), "pitch": st.floats(-80, 80), "roll": st.floats(-180, 180),
+                                      "d": st.floats(0.01, 100), "fov": st.floats(1, 170)}),
+    "vr": st.fixed_dictionaries({"fov": st.floats(10, 170), "ipd": st.floats(0, 1), "k1": st.floats(-0.3, 0.5),
+                                 "k2": st.floats(-0.05, 0.1)}),
+    "panorama": st.fixed_dictionaries({"fov": st.floats(1, 360), "height": st.floats(0, 5)}),
+    "equirect": st.fixed_dictionaries({"hfov": st.floats(1, 360), "vfov": st.floats(1, 180)}),
+    "nscreen": st.fixed_dictionaries({"n": st.integers(1, 7), "fov": st.floats(5, 170)}),
+}
+
+
+@settings(max_examples=300, deadline=None)
+@given(data=st.data(), name=st.sampled_from(sorted(PARAM_BOXES)), s=st.floats(0, 1), t=st.floats(0, 1))
+def test_property_picture_round_trip_over_parameter_boxes(data, name, s, t):
+    from toolkit.projection.spec import MODELS
+
+    params = data.draw(PARAM_BOXES[name])
+    m = MODELS[name](**params)
+    size = (64, 48)
+    if name == "vr":
+        s = 0.4999 * s  # project() maps into the left half
+    d, ok = m.unproject([s, t], size)
+    assert np.all(np.isfinite(d))
+    if not ok:
+        return
+    back, ok2 = m.project(d, size)
+    assert ok2
+    tol = ROUND_TRIP_F64
+    if name == "dome" and abs(d[1] * np.cos(np.radians(params["tilt"])) - d[2] * np.sin(np.radians(params["tilt"]))) > 1 - 1e-6:
+        tol = 1e-6  # the nadir ring of a 360-degree dome is multi-valued / ill-conditioned
+    if name == "ellipsoid" and d[2] < 1e-6:
+        tol = 1e-6  # the hemisphere rim
+    if np.abs(back - [s, t]).max() > tol:
+        # a multi-valued picture point (a 360-degree ring of screens, the seam of a full panorama):
+        # another pixel showing the same direction
+        d2, ok3 = m.unproject(back, size)
+        assert ok3 and np.abs(d2 - d).max() <= 1e-9

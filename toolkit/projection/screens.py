@@ -166,6 +166,6 @@ class VRSideBySide(PerspectiveModel):
         right = self.params["eye"] == "right"
         s = self._centre(np.asarray(right), size) + gx * ratio * h / (2.0 * w)
         t = 0.5 * (gy * ratio + 1.0)
-        half = (s >= 0.5) if right else (s <= 0.5)
+        half = (s >= 0.5 - 1e-12) if right else (s <= 0.5 + 1e-12)
         st = np.stack([s, t], axis=-1)
         return _inside(st, ok & half)
