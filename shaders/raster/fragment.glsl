@@ -22,8 +22,10 @@ float vs_fragment(int p, vec3 G, vec3 dx, vec3 dy, float delta, out bool inside,
     inside = false;
     r = 0.0;
     bary = vec3(0.0);
-    float gc = dot(G, q0.xyz) - q0.w;
-    float gcx = dot(dx, q0.xyz), gcy = dot(dy, q0.xyz);
+    // cap test scaled by 1/sin(cap radius): about the angular distance to the rim (for gpstep)
+    float inv_s = 1.0 / max(prim[b + 7].w, 1e-12);  // sin of the cap radius, from float64
+    float gc = (dot(G, q0.xyz) - q0.w) * inv_s;
+    float gcx = dot(dx, q0.xyz) * inv_s, gcy = dot(dy, q0.xyz) * inv_s;
     vec4 q4 = prim[b + 4];
     int kind = int(q4.w);
     if (kind == 0) {

@@ -49,8 +49,11 @@ def evaluate(prims, pi, G, dgx, dgy, delta, *, step="pstep", ramp="grad", miter=
     def dot(a, b):
         return np.einsum("ij,ij->i", a, b)
 
-    gc = dot(G, cap[:, :3]) - cap[:, 3]
-    gcx, gcy = dot(dgx, cap[:, :3]), dot(dgy, cap[:, :3])
+    # cap test, scaled by 1/sin(cap radius) so that it is about the angular distance to the cap's rim
+    # (gpstep's delta assumes unit gradient; pstep and bstep do not change)
+    inv_s = 1.0 / np.maximum(np.sqrt(np.maximum(1.0 - cap[:, 3] ** 2, 0.0)), 1e-12)
+    gc = (dot(G, cap[:, :3]) - cap[:, 3]) * inv_s
+    gcx, gcy = dot(dgx, cap[:, :3]) * inv_s, dot(dgy, cap[:, :3]) * inv_s
 
     t = kind == TRI
     if np.any(t):

@@ -53,6 +53,7 @@ def pack_primitives(prims) -> np.ndarray:
     q[:, 5, 3] = prims.flags
     q[:, 6, :3], q[:, 6, 3] = prims.pos[:, 0], prims.material
     q[:, 7, :3] = prims.pos[:, 1]
+    q[:, 7, 3] = np.sqrt(np.maximum(1.0 - prims.cap[:, 3] ** 2, 0.0))
     uvf = prims.uv.reshape(P, 6)
     for k in range(3):
         q[:, 8 + k, :3] = prims.color[:, k]

@@ -1,0 +1,166 @@
+"""The GL compute rasterizer against the float64 reference (parity), binning, watertightness, hard cases."""
+
+import numpy as np
+import pytest
+
+import raster_helpers as rh
+from tolerances import EDGE_COVERAGE_MEAN, WATERTIGHT_COVERAGE
+from toolkit.raster import Mesh, Particles, Scene, load_scene, rasterize_reference
+from toolkit.raster.binning import cone_cap_overlap, tile_cones
+from toolkit.raster.gl_raster import Rasterizer, pack_primitives, rasterize
+from toolkit.raster.primitives import build_primitives
+from toolkit.raster.reference import candidate_pairs
+from toolkit.raster.steps import delta_texture, map_derivatives
+
+pytestmark = pytest.mark.gl
+
+EYE = np.array([0.0, 0.0, 1.2])
+UP = np.array([[0.0, 0.0, 1.0], [-1.0, 0.0, 0.0], [0.0, -1.0, 0.0]])  # fisheye looking along +X
+# float32 vs float64: coverage of pstep/gpstep ramps, relative depth
+COV_F32 = 1e-3  # (the cap test of small caps loses most: cos of a tiny radius in float32)
+DEPTH_F32 = 1e-5
+
+
+@pytest.fixture(scope="module")
+def demo():
+    return load_scene("builtin:demo")
+
+
+@pytest.fixture(scope="module")
+def small_map():
+    return rh.MapMaker(rh.fisheye_dirs, (96, 72), fov_deg=200.0, rot=UP).map()
+
+
+@pytest.mark.parametrize("kind", ["eq3a", "grad"])
+def test_map_prep_parity(gl_ctx, small_map, kind):
+    d, v = small_map
+    with Rasterizer(gl_ctx, d, v, tile=8, delta_kind=kind) as r:
+        dx, dy, dl = r.derivatives()
+    ndx, ndy = map_derivatives(d, v)
+    nd = delta_texture(d, v, kind=kind)
+    assert np.abs(dx - ndx).max() < 1e-6 and np.abs(dy - ndy).max() < 1e-6
+    ok = nd > 0
+    np.testing.assert_allclose(dl[ok], nd[ok], rtol=1e-4)
+    assert np.all(dl[~ok] == 0)
+
+
+@pytest.mark.parametrize("step", ["bstep", "pstep", "gpstep"])
+@pytest.mark.parametrize("hsr", ["depth", "front-to-back", "sum"])
+def test_parity_with_reference(gl_ctx, demo, small_map, step, hsr):
+    d, v = small_map
+    ref = rasterize_reference(demo, d, v, EYE, step=step, hsr=hsr)
+    with Rasterizer(gl_ctx, d, v, tile=8, coarse=4) as r:
+        g = r.render(demo, EYE, step, hsr)
+    n = v.sum()
+    dc = np.abs(g.coverage - ref.coverage)
+    if step == "bstep":
+        assert (dc > 0).sum() <= 0.002 * n  # pixel centres exactly on an edge may flip in float32
+    else:
+        assert np.percentile(dc, 99.9) <= COV_F32 and dc.max() <= 0.05
+    dcol = np.abs(g.color - ref.color).max(axis=-1)
+    assert (dcol > 1e-3).sum() <= 0.005 * n
+    both = (g.coverage > 0.5) & (ref.coverage > 0.5) & (g.prim_id == ref.prim_id)
+    assert both.sum() > 0.5 * n
+    rel = np.abs(g.depth[both] - ref.depth[both]) / ref.depth[both]
+    assert np.median(rel) <= DEPTH_F32 / 10 and np.percentile(rel, 99) <= 10 * DEPTH_F32 and rel.max() <= 1e-3  # weighted means at shared edges
+    assert (g.prim_id != ref.prim_id).sum() <= 0.01 * n
+    for a in (g.color, g.coverage, g.depth):
+        assert np.isfinite(a).all()
+
+
+def test_tile_sizes_and_reuse_give_the_same_frame(gl_ctx, demo, small_map):
+    d, v = small_map
+    with Rasterizer(gl_ctx, d, v, tile=16, coarse=8) as a, Rasterizer(gl_ctx, d, v, tile=4, coarse=2) as b:
+        fa = a.render(demo, EYE, "pstep", "front-to-back")
+        a.render(demo, EYE + 0.5, "pstep", "front-to-back")  # another frame in between
+        fa2 = a.render(demo, EYE, "pstep", "front-to-back")
+        fb = b.render(demo, EYE, "pstep", "front-to-back")
+    np.testing.assert_array_equal(fa.coverage, fa2.coverage)
+    assert np.abs(fa.coverage - fb.coverage).max() <= 1e-6
+    assert np.abs(fa.color - fb.color).max() <= 1e-5
+
+
+def test_tile_cones_are_conservative(demo, small_map):
+    """Every (tile, primitive) pair with a non-zero mask somewhere in the tile passes the cone test."""
+    d, v = small_map
+    dgx, dgy = map_derivatives(d, v)
+    cones = tile_cones(d, v, 8, dgx, dgy)
+    ty, tx = cones.shape[:2]
+    ref = rasterize_reference(demo, d, v, EYE, hsr="sum")
+    prims = ref.prims
+    px_ang = np.sqrt(np.maximum((dgx ** 2).sum(-1), (dgy ** 2).sum(-1)))
+    pi, pv = candidate_pairs(prims, d[v], px_ang.max() * 4.5)
+    from toolkit.raster.fragments import evaluate
+
+    vidx = np.flatnonzero(v.ravel())
+    pix = vidx[pv]
+    fr = evaluate(prims, pi, d.reshape(-1, 3)[pix], dgx.reshape(-1, 3)[pix], dgy.reshape(-1, 3)[pix],
+                  delta_texture(d, v).ravel()[pix], materials=demo.materials)
+    hit = fr["mask"] > 0
+    row, col = np.divmod(pix[hit], v.shape[1])
+    tiles = (row // 8) * tx + col // 8
+    ov = cone_cap_overlap(cones.reshape(-1, 2, 4), prims.cap, np.arccos(np.clip(prims.cap[:, 3], -1, 1)),
+                          prims.width)
+    assert ov[tiles, pi[hit]].all()
+    # and the cones do cull: far fewer pairs than tiles x primitives
+    assert ov.mean() < 0.2
+    # every valid direction of a tile lies in its cone
+    for (i, j) in [(0, 0), (ty // 2, tx // 2), (ty - 1, tx - 1)]:
+        g = d[i * 8:(i + 1) * 8, j * 8:(j + 1) * 8][v[i * 8:(i + 1) * 8, j * 8:(j + 1) * 8]]
+        if len(g):
+            assert (g @ cones[i, j, 0, :3] >= np.cos(cones[i, j, 0, 3]) - 1e-12).all()
+
+
+def test_packing_layout_matches_the_shader():
+    sc = load_scene("builtin:demo")
+    prims = build_primitives(sc, EYE)
+    q = pack_primitives(prims)
+    assert q.shape == (len(prims), 16, 4) and q.dtype == np.float32
+    np.testing.assert_allclose(q[:, 4, 3], prims.kind)
+    np.testing.assert_allclose(q[:, 0], prims.cap, atol=1e-7)
+    uv = np.stack([q[:, 8:14, 3][:, 0::2], q[:, 8:14, 3][:, 1::2]], axis=-1)
+    np.testing.assert_allclose(uv, prims.uv, atol=1e-6)
+
+
+def test_gl_watertight_icosphere(gl_ctx):
+    d, v = rh.MapMaker(rh.fisheye_dirs, (64, 48), fov_deg=180.0).map()
+    V, F = rh.icosphere(5)
+    sc = Scene(meshes=[Mesh(V, F)])
+    with Rasterizer(gl_ctx, d, v, tile=8) as r:
+        b = r.render(sc, np.zeros(3), "bstep", "sum")
+        f = r.render(sc, np.zeros(3), "pstep", "front-to-back", miter=False)
+    np.testing.assert_array_equal(b.coverage[v], 1.0)
+    assert np.abs(f.coverage[v] - 1.0).max() <= WATERTIGHT_COVERAGE
+    assert np.all(f.coverage[~v] == 0)
+
+
+def test_gl_edge_coverage_vs_supersampled_raycast(gl_ctx):
+    mm = rh.MapMaker(rh.fisheye_dirs, (128, 96), fov_deg=180.0)
+    d, v = mm.map()
+    V = np.array([[3.0, -2.0, -1.7], [3.0, 2.2, -0.3], [2.5, 0.1, 2.0]])
+    ref = rh.supersampled_coverage(mm, V, [[0, 1, 2]], np.zeros(3), n=16)
+    edge = (ref > 0) & (ref < 1)
+    for step in ("pstep", "gpstep"):
+        g = rasterize(gl_ctx, Scene(meshes=[Mesh(V, [[0, 1, 2]])]), d, v, np.zeros(3), step=step, hsr="sum")
+        assert np.abs(g.coverage - ref)[edge].mean() <= EDGE_COVERAGE_MEAN
+
+
+def test_gl_world_far_from_origin_and_hard_cases(gl_ctx):
+    d, v = rh.MapMaker(rh.equirect_dirs, (64, 32)).map()
+    tri = np.array([[3.0, -2.0, -1.7], [3.0, 2.2, -0.3], [2.5, 0.1, 2.0]])
+    off = np.array([1e6, 1e6, -1e6])
+    with Rasterizer(gl_ctx, d, v, tile=8) as r:
+        a = r.render(Scene(meshes=[Mesh(tri, [[0, 1, 2]])]), np.zeros(3))
+        b = r.render(Scene(meshes=[Mesh(tri + off, [[0, 1, 2]])]), off)
+        assert np.abs(a.coverage - b.coverage).max() <= COV_F32
+        assert np.abs(a.depth - b.depth).max() <= 1e-4
+        hard = Scene(meshes=[Mesh(np.array([[1e-9, 1e-9, -1e-9], [3.0, 1.0, -1.0], [3.0, -1.0, -1.0]]), [[0, 1, 2]]),
+                             Mesh(-tri, [[0, 2, 1]])],
+                     particles=[Particles([[0.1, 0.0, 0.0]], [1.0])])
+        for hsr in ("depth", "front-to-back"):
+            h = r.render(hard, np.zeros(3), "pstep", hsr)
+            ref = rasterize_reference(hard, d, v, np.zeros(3), hsr=hsr)
+            for x in (h.color, h.coverage, h.depth):
+                assert np.isfinite(x).all()
+            np.testing.assert_allclose(h.coverage, 1.0, atol=1e-6)  # the eye is inside the particle
+            assert np.abs(h.depth - ref.depth).max() <= 1e-4
