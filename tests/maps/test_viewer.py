@@ -75,14 +75,15 @@ def test_incidence_and_vignetting_terms_and_counters(rng):
 
 
 @pytest.mark.gl
-def test_gl_pass_matches_numpy_reference(gl_ctx, rng):
+@pytest.mark.parametrize("mode", ["fragment", "compute"])
+def test_gl_pass_matches_numpy_reference(gl_ctx, rng, mode):
     s, n = _dome_points(rng, (37, 61))  # not a multiple of the work-group size
     ok = rng.random(s.shape[:2]) > 0.1
     path = rng.uniform(1.0, 5.0, ok.shape)
     cos = rng.uniform(0.0, 1.0, ok.shape)
     eye = np.array([0.2, -0.4, 1.1])
     with ViewerMapPass(gl_ctx, s, ok, normals=n, path_length=path, cos_incidence=cos, vignetting=0.2,
-                       principal_point=(30.0, 10.0)) as gp:
+                       principal_point=(30.0, 10.0), mode=mode) as gp:
         gp.update(eye)
         d, v, b = gp.read()
     dr, vr = viewer_map(s, ok, eye, normals=n)
@@ -96,13 +97,19 @@ def test_gl_pass_matches_numpy_reference(gl_ctx, rng):
 
 
 @pytest.mark.gl
-def test_gl_pass_update_follows_the_eye(gl_ctx, rng):
+@pytest.mark.parametrize("mode", ["fragment", "compute"])
+def test_gl_pass_update_follows_the_eye(gl_ctx, rng, mode):
     s, n = _dome_points(rng, (8, 8))
     ok = np.ones((8, 8), dtype=bool)
-    with ViewerMapPass(gl_ctx, s, ok) as gp:
+    with ViewerMapPass(gl_ctx, s, ok, mode=mode) as gp:
         for eye in ([0, 0, 0.5], [0.5, -0.5, 1.0]):
             gp.update(eye)
             d, v, b = gp.read()
             dr, _ = viewer_map(s, ok, eye)
             assert np.abs(d - dr).max() < 1e-5
             assert (b[ok] == 1.0).all()  # no path given: no inverse-square term
+
+
+def test_gl_pass_rejects_an_unknown_mode(gl_ctx):
+    with pytest.raises(InputError, match="allowed fragment, compute"):
+        ViewerMapPass(gl_ctx, np.zeros((2, 2, 3)), np.ones((2, 2), bool), mode="cuda")

@@ -1,4 +1,4 @@
-"""GPU viewer map + brightness: one compute dispatch per projector per viewer move.
+"""GPU viewer map + brightness: one full-screen pass per projector per viewer move.
 
 :class:`ViewerMapPass` uploads a projector's baked passes once (world position, normals, path
 length, incidence cosine) and ``update(eye)`` recomputes, on the GPU, the perspective map
@@ -12,9 +12,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from toolkit.gl import load_shader
+from toolkit.errors import InputError
+from toolkit.gl import load_shader, shader_source
 from toolkit.maps.viewer import MIN_COS, _eye, brightness_mask
 
+#: ``fragment``: one full-screen triangle into two render targets (the default; llvmpipe runs it
+#: faster); ``compute``: one compute dispatch writing two images.
+MODES = ("fragment", "compute")
 LOCAL_SIZE = (64, 1)  # fastest of 16x16, 8x8, 32x4, 64x1, 128x1 on llvmpipe
 
 
@@ -31,11 +35,18 @@ class ViewerMapPass:
     cos_incidence : (H, W) float, optional -- include the incidence term
     inverse_square : bool; vignetting : float in [0, 1]; principal_point : (cx, cy) pixels
     rotation : (3, 3) float, optional -- W' of eq. 34a
+    mode : "fragment" (default) | "compute" -- see :data:`MODES`; both give the same result
+
+    ``update`` recomputes both outputs; the brightness does not depend on the eye (only its inputs'
+    upload is shared), so a caller that never changes the bake may read it once.
     """
 
     def __init__(self, ctx, world_position, valid, *, normals=None, path_length=None, cos_incidence=None,
                  inverse_square: bool = True, vignetting: float = 0.0, principal_point=None,
-                 min_cos: float = MIN_COS, rotation=None, local_size: tuple[int, int] = LOCAL_SIZE):
+                 min_cos: float = MIN_COS, rotation=None, local_size: tuple[int, int] = LOCAL_SIZE,
+                 mode: str = "fragment"):
+        if mode not in MODES:
+            raise InputError(f"ViewerMapPass mode {mode!r}: allowed {', '.join(MODES)}")
         wp = np.asarray(world_position, dtype=np.float64)
         ok = np.asarray(valid, dtype=bool)
         h, w = ok.shape
@@ -57,8 +68,17 @@ class ViewerMapPass:
         ]
         self.map_texture = ctx.texture((w, h), 4, dtype="f4")
         self.brightness_texture = ctx.texture((w, h), 1, dtype="f4")
+        for tex in self._tex_in:
+            tex.filter = (ctx.NEAREST, ctx.NEAREST)
+        self.mode = mode
         lx, ly = (int(x) for x in local_size)
-        self.program = load_shader(ctx, "maps/viewer_map.comp", {"VSTK_LOCAL_X": lx, "VSTK_LOCAL_Y": ly})
+        if mode == "compute":
+            self.program = load_shader(ctx, "maps/viewer_map.comp", {"VSTK_LOCAL_X": lx, "VSTK_LOCAL_Y": ly})
+        else:
+            self.program = ctx.program(vertex_shader=shader_source("maps/viewer_map.vert"),
+                                       fragment_shader=shader_source("maps/viewer_map.frag"))
+            self._fbo = ctx.framebuffer(color_attachments=[self.map_texture, self.brightness_texture])
+            self._vao = ctx.vertex_array(self.program, [])
         cx, cy = (w / 2.0, h / 2.0) if principal_point is None else (float(principal_point[0]),
                                                                      float(principal_point[1]))
         rot = np.eye(3) if rotation is None else np.asarray(rotation, dtype=np.float64)
@@ -84,11 +104,23 @@ class ViewerMapPass:
         e = _eye(eye)
         if "u_eye" in self.program:
             self.program["u_eye"].value = tuple(float(x) for x in e)
+        if self.mode == "compute":
+            for unit, tex in enumerate(self._tex_in):
+                tex.bind_to_image(unit, read=True, write=False)
+            self.map_texture.bind_to_image(3, read=False, write=True)
+            self.brightness_texture.bind_to_image(4, read=False, write=True)
+            self.program.run(*self._groups, 1)
+            return
+        import moderngl
+
         for unit, tex in enumerate(self._tex_in):
-            tex.bind_to_image(unit, read=True, write=False)
-        self.map_texture.bind_to_image(3, read=False, write=True)
-        self.brightness_texture.bind_to_image(4, read=False, write=True)
-        self.program.run(*self._groups, 1)
+            tex.use(location=unit)
+        previous = self.ctx.fbo if self.ctx.fbo is not None else self.ctx.detect_framebuffer(0)
+        self._fbo.use()
+        self.ctx.viewport = (0, 0) + self.size
+        self.ctx.disable(moderngl.DEPTH_TEST | moderngl.BLEND)
+        self._vao.render(moderngl.TRIANGLES, vertices=3)
+        previous.use()
 
     def read(self):
         """``(dirs (H, W, 3) float32, valid (H, W) bool, brightness (H, W) float32)`` back from the GPU."""
@@ -98,6 +130,9 @@ class ViewerMapPass:
         return m[..., :3].copy(), m[..., 3] > 0.5, b.copy()
 
     def release(self) -> None:
+        if self.mode == "fragment":
+            self._vao.release()
+            self._fbo.release()
         for tex in self._tex_in + [self.map_texture, self.brightness_texture]:
             tex.release()
         self.program.release()
