@@ -1,0 +1,56 @@
+"""``vstk raster``: outputs, timings and one-line errors."""
+
+import json
+
+import numpy as np
+import pytest
+
+from toolkit.io.exr import read_exr, write_exr
+from toolkit.io.images import read_image
+
+
+@pytest.mark.gl
+def test_raster_png_exr_and_timings(run_cli, tmp_path):
+    png, exr, tj = tmp_path / "dome.png", tmp_path / "dome.exr", tmp_path / "t.json"
+    code, out, err = run_cli("raster", "--map", "fisheye:fov=180", "--size", "64x64", "--scene", "builtin:demo",
+                             "--eye", "0,0,1.2", "-o", png, "--repeat", "2", "--timings", tj)
+    assert code == 0, err
+    assert "wrote" in out and png.is_file()
+    img = read_image(png)
+    assert img.shape == (64, 64, 3) and img.max() > 0.2
+    t = json.loads(tj.read_text())
+    assert len(t["frame_ms"]) == 2 and t["triangles"] > 1000 and t["pixels"] == 64 * 64
+    assert "llvmpipe" in t["renderer"] or t["renderer"]
+    code, out, err = run_cli("raster", "--map", "fisheye:fov=180", "--size", "64x64", "--eye", "0,0,1.2",
+                             "--step", "gpstep", "--hsr", "front-to-back", "-o", exr)
+    assert code == 0, err
+    ch = read_exr(exr)
+    assert set("RGBAZ") <= set(ch)
+    assert ch["A"].max() == pytest.approx(1.0, abs=1e-6) and ch["Z"].max() > 1.0
+
+
+def test_raster_from_exr_map_with_reference(run_cli, tmp_path):
+    # a tiny map EXR (R, G, B = direction, A = valid) looking up
+    h, w = 8, 8
+    d = np.zeros((h, w, 3), np.float32)
+    d[...] = np.array([0.1, 0.05, 1.0]) / np.linalg.norm([0.1, 0.05, 1.0])  # near the zenith, off the pole vertex
+    write_exr(tmp_path / "map.exr", {"R": d[..., 0], "G": d[..., 1], "B": d[..., 2], "A": np.ones((h, w), np.float32)})
+    code, out, err = run_cli("raster", "--map", tmp_path / "map.exr", "--eye", "0,0,1.2", "--reference",
+                             "-o", tmp_path / "o.exr")
+    assert code == 0, err
+    ch = read_exr(tmp_path / "o.exr")
+    np.testing.assert_allclose(ch["A"], 1.0)  # the demo's dome is overhead (a constant map: aliased)
+    assert 9.0 < ch["Z"].min() < 12.0
+
+
+@pytest.mark.parametrize("args,msg", [
+    (["--map", "fisheye:fov=180", "--size", "8x8", "--step", "nope"], "step 'nope'"),
+    (["--map", "fisheye:fov=180", "--size", "8x8", "--eye", "1,2"], "--eye"),
+    (["--map", "fisheye:fov=180"], "needs --size"),
+    (["--map", "fisheye:fov=180", "--size", "8x8", "--scene", "missing.json"], "no such scene"),
+    (["--map", "fisheye:fov=180", "--size", "8x8", "--scene", "builtin:nope"], "builtin:demo"),
+])
+def test_raster_user_errors(run_cli, tmp_path, args, msg):
+    code, out, err = run_cli("raster", *args, "-o", tmp_path / "x.png")
+    assert code == 2
+    assert msg in err and "Traceback" not in err
