@@ -113,3 +113,18 @@ def test_gl_pass_update_follows_the_eye(gl_ctx, rng, mode):
 def test_gl_pass_rejects_an_unknown_mode(gl_ctx):
     with pytest.raises(InputError, match="allowed fragment, compute"):
         ViewerMapPass(gl_ctx, np.zeros((2, 2, 3)), np.ones((2, 2), bool), mode="cuda")
+
+
+@pytest.mark.gl
+def test_gl_pass_from_a_venue_bake_matches_compute_maps(gl_ctx, small_venue, tmp_path):
+    from toolkit.bake.cache import bake_venue
+    from toolkit.maps.compute import compute_maps
+
+    venue, _ = small_venue("mirror-dome", size=(80, 45))
+    bakes = bake_venue(venue, tmp_path / "bake")
+    ref = compute_maps(venue, bakes, occlusion=False).projectors[0]
+    with ViewerMapPass.from_bake(gl_ctx, bakes.projectors[0].bake, venue) as gp:
+        gp.update(venue.viewer.position)
+        d, v, b = gp.read()
+    assert (v == ref.valid).all()
+    assert np.abs(d - ref.dirs).max() < 1e-5 and np.abs(b - ref.brightness).max() < 1e-5

@@ -37,8 +37,8 @@ class ViewerMapPass:
     rotation : (3, 3) float, optional -- W' of eq. 34a
     mode : "fragment" (default) | "compute" -- see :data:`MODES`; both give the same result
 
-    ``update`` recomputes both outputs; the brightness does not depend on the eye (only its inputs'
-    upload is shared), so a caller that never changes the bake may read it once.
+    ``update`` recomputes both outputs; the brightness does not depend on the eye (its
+    values never change between updates), so a caller may read it once.
     """
 
     def __init__(self, ctx, world_position, valid, *, normals=None, path_length=None, cos_incidence=None,
@@ -98,6 +98,26 @@ class ViewerMapPass:
             if name in self.program:
                 self.program[name].value = value
         self._groups = ((w + lx - 1) // lx, (h + ly - 1) // ly)
+
+    @classmethod
+    def from_bake(cls, ctx, bake, venue=None, **kwargs) -> "ViewerMapPass":
+        """A pass for a :class:`toolkit.bake.passes.ProjectorBake`, with the venue's declared effects.
+
+        Without a venue every term the bake holds is used (inverse square; incidence if baked).
+        """
+        effects = set(venue.effects) if venue is not None else {"inverse_square", "incidence"}
+        opts = dict(normals=bake.surface_normal,
+                    path_length=bake.path_length if "inverse_square" in effects else None,
+                    cos_incidence=bake.cos_incidence if "incidence" in effects else None)
+        if venue is not None:
+            proj = next((p for p in venue.projectors if p.name == bake.name), None)
+            if proj is not None and "vignetting" in effects:
+                opts["vignetting"] = float(proj.brightness.vignetting)
+            if proj is not None and proj.lens.type == "pinhole":
+                k = proj.lens.camera_matrix(tuple(proj.resolution))
+                opts["principal_point"] = (k[0, 2], k[1, 2])
+        opts.update(kwargs)
+        return cls(ctx, bake.world_position, bake.hit, **opts)
 
     def update(self, eye) -> None:
         """Recompute the map and the brightness for a viewer at ``eye`` (3,) metres (asynchronous)."""
