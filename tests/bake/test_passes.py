@@ -139,3 +139,17 @@ def test_pass_files_round_trip(small_venue, tmp_path):
     assert np.abs(r.mirror_point - b.mirror_point).max() < 1e-6 and (r.mirror_ok == b.mirror_ok).all()
     np.testing.assert_allclose(r.cos_incidence, b.cos_incidence, atol=1e-6)
     assert r.status[b.hit].tolist() == [STATUS_HIT] * int(b.hit.sum())
+
+
+def test_chunked_trace_equals_one_piece_and_reports_progress(small_venue, monkeypatch):
+    import toolkit.bake.passes as passes_mod
+
+    venue, _ = small_venue("mirror-dome", size=(64, 36))
+    whole = bake_projector(venue, venue.projectors[0])
+    monkeypatch.setattr(passes_mod, "CHUNK_RAYS", 500)
+    seen = []
+    parts = bake_projector(venue, venue.projectors[0], progress=seen.append)
+    assert len(seen) == 5 and seen[-1] == 1.0 and seen == sorted(seen)
+    for a, b in ((whole.world_position, parts.world_position), (whole.status, parts.status),
+                 (whole.mirror_point, parts.mirror_point), (whole.path_length, parts.path_length)):
+        np.testing.assert_array_equal(a, b)

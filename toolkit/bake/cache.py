@@ -223,8 +223,9 @@ def bake_venue(venue, out_dir, *, force: bool = False, geometry: str = "exact", 
         Re-bake even where the cache is valid.
     only : list of str, optional
         Projector names to bake (others are skipped, not touched).
-    progress : callable(name, stage), optional
-        Called with stage ``"cached"``, ``"start"`` and ``"done"`` for each projector.
+    progress : callable(name, stage, fraction=None), optional
+        Called with stage ``"cached"``, ``"start"``, ``"tracing"`` (with the traced fraction, after
+        each chunk of rays) and ``"done"`` for each projector.
     """
     from toolkit.bake.scene import build_trace_scene
 
@@ -251,7 +252,10 @@ def bake_venue(venue, out_dir, *, force: bool = False, geometry: str = "exact", 
         invalidate(folder)
         if scene is None:
             scene = build_trace_scene(venue, geometry=geometry)
-        bake = bake_projector(venue, projector, scene=scene, max_bounces=max_bounces)
+        step = None
+        if progress:
+            step = (lambda name: (lambda f: progress(name, "tracing", f)))(projector.name)
+        bake = bake_projector(venue, projector, scene=scene, max_bounces=max_bounces, progress=step)
         write_projector(bake, folder, key, venue_hash=vh, options=options)
         entries.append(ProjectorEntry(projector.name, folder, key, False, bake, list(bake.warnings)))
         if progress:

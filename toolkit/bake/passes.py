@@ -88,13 +88,34 @@ class ProjectorBake:
         return names + ["path_length", "surface_id"]
 
 
+CHUNK_RAYS = 1 << 18  # rays traced at once: bounds the memory of a bake (~100 MB) and paces progress
+
+
+def _trace_chunked(scene, o, d, v, *, max_bounces, require_mirror, progress=None):
+    n = o.shape[0]
+    parts = []
+    for start in range(0, n, CHUNK_RAYS):
+        stop = min(n, start + CHUNK_RAYS)
+        parts.append(trace(scene, o[start:stop], d[start:stop], max_bounces=max_bounces,
+                           require_mirror=require_mirror, valid=v[start:stop]))
+        if progress is not None:
+            progress(stop / n)
+    if len(parts) == 1:
+        return parts[0]
+    return type(parts[0])(*(np.concatenate(field_parts, axis=0) for field_parts in zip(*parts)))
+
+
 def bake_rays(scene: TraceScene, world_from_projector, rays: LensRays, *, name: str = "projector",
-              require_mirror: bool = False, with_incidence: bool = True, max_bounces: int = 4) -> ProjectorBake:
-    """Trace precomputed lens rays; the timing-friendly core of :func:`bake_projector`."""
+              require_mirror: bool = False, with_incidence: bool = True, max_bounces: int = 4,
+              progress=None) -> ProjectorBake:
+    """Trace precomputed lens rays; the timing-friendly core of :func:`bake_projector`.
+
+    ``progress(fraction)`` is called after each chunk of :data:`CHUNK_RAYS` rays.
+    """
     t0 = time.perf_counter()
     height, width = rays.valid.shape
     o, d, v = rays_to_world(world_from_projector, rays)
-    res = trace(scene, o, d, max_bounces=max_bounces, require_mirror=require_mirror, valid=v)
+    res = _trace_chunked(scene, o, d, v, max_bounces=max_bounces, require_mirror=require_mirror, progress=progress)
     shape2 = (height, width)
     hit = (res.status == STATUS_HIT).reshape(shape2)
     bake = ProjectorBake(
@@ -140,7 +161,7 @@ def _status_summary(bake: ProjectorBake) -> str:
 
 
 def bake_projector(venue, projector, *, scene: TraceScene | None = None, geometry: str = "exact",
-                   max_bounces: int = 4) -> ProjectorBake:
+                   max_bounces: int = 4, progress=None) -> ProjectorBake:
     """Bake one venue projector (rays through its lens, mirror bounces, the surface hit).
 
     Parameters
@@ -151,6 +172,7 @@ def bake_projector(venue, projector, *, scene: TraceScene | None = None, geometr
         Reuse a scene built by :func:`toolkit.bake.scene.build_trace_scene` (benchmarks time the bake
         without the scene build by passing it).
     geometry : "exact" | "mesh"
+    progress : callable(fraction), optional
     """
     from toolkit.bake.scene import build_trace_scene
 
@@ -163,7 +185,7 @@ def bake_projector(venue, projector, *, scene: TraceScene | None = None, geometr
     require_mirror = projector.mirror is not None and "mirror" in effects
     return bake_rays(scene, projector.world_from_projector(), rays, name=projector.name,
                      require_mirror=require_mirror, with_incidence="incidence" in effects,
-                     max_bounces=max_bounces)
+                     max_bounces=max_bounces, progress=progress)
 
 
 def _projector_by_name(venue, name: str):

@@ -38,9 +38,11 @@ def register(app: typer.Typer) -> None:
                       console=console, transient=False) as progress:
             tasks = {n: progress.add_task(f"{n}: waiting", total=1) for n in selected}
 
-            def report(name, stage):
+            def report(name, stage, fraction=None):
                 if stage == "start":
                     progress.update(tasks[name], description=f"{name}: tracing")
+                elif stage == "tracing":
+                    progress.update(tasks[name], completed=0.98 * fraction)
                 else:
                     progress.update(tasks[name], completed=1,
                                     description=f"{name}: {'cached' if stage == 'cached' else 'baked'}")
@@ -59,5 +61,5 @@ def register(app: typer.Typer) -> None:
         for e in result.projectors:
             for w in e.warnings:
                 console.print(f"[yellow]warning:[/yellow] {w}")
-        typer.echo(f"wrote {out}/<projector>/{{world_position,surface_normal,mirror_normal,path_length,surface_id}}.exr "
-                   f"+ manifest.json ({len(result.rebaked)} baked, {len(result.projectors) - len(result.rebaked)} cached)")
+        typer.echo(f"wrote {out}/<projector>/*.exr + manifest.json "
+                   f"({len(result.rebaked)} baked, {len(result.projectors) - len(result.rebaked)} cached)")

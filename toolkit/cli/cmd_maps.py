@@ -40,7 +40,7 @@ def register(app: typer.Typer) -> None:
         eye = parse_xyz(viewer) if viewer is not None else None
         console = Console(stderr=True)
         bakes = bake_venue(v, bake_dir or (out / "bake"),
-                           progress=lambda n, s: console.print(f"bake {n}: {s}") if s != "done" else None)
+                           progress=lambda n, s, f=None: console.print(f"bake {n}: {s}") if s in ("start", "cached") else None)
         result = compute_maps(v, bakes, eye)
         written = write_maps(result, out)
         for what, why in result.skipped.items():
