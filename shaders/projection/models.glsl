@@ -4,6 +4,7 @@
 #include "projection/dome.glsl"
 #include "projection/screens.glsl"
 #include "projection/lenses.glsl"
+#include "projection/camera.glsl"
 
 // st: picture coordinates in double (exact pixel centres; the rims of hemispherical lenses amplify
 // the rounding of a float st past the 2e-6 rad budget)
@@ -20,6 +21,9 @@ vec4 vstk_unproject(int model, dvec2 st, vec4 p[4]) {
     case 9: return vstk_ellipsoid_unproject(st, p);
     case 10: return vstk_oblique_unproject(st, p);
     case 11: return vstk_offaxis_unproject(st, p);
+    case 12: return vstk_pinhole_unproject(st, p, 0);
+    case 13: return vstk_pinhole_unproject(st, p, 1);
+    case 14: return vstk_fisheye_camera_unproject(st, p);
     }
     return vec4(0.0);
 }
@@ -41,6 +45,9 @@ vec3 vstk_project(int model, vec3 v, vec4 p[4]) {
     case 9: return vstk_ellipsoid_project(v, p);
     case 10: return vstk_oblique_project(v, p);
     case 11: return vstk_offaxis_project(v, p);
+    case 12: return vstk_pinhole_project(v, p, 0);
+    case 13: return vstk_pinhole_project(v, p, 1);
+    case 14: return vstk_fisheye_camera_project(v, p);
     }
     return vec3(0.0);
 }

@@ -17,7 +17,8 @@ __all__ = ["gl_perspective_map", "gl_project", "gl_params", "MODEL_IDS", "CHUNK_
 
 MODEL_IDS = {"universal": 1, "rectilinear": 1, "stereographic": 1, "fisheye": 1, "equisolid": 1,
              "orthographic": 1, "panorama": 2, "dome": 3, "equirect": 4, "cubemap": 5, "nscreen": 6, "vr": 7,
-             "spherelens": 8, "ellipsoid": 9, "oblique": 10, "offaxis": 11}
+             "spherelens": 8, "ellipsoid": 9, "oblique": 10, "offaxis": 11,
+             "pinhole_camera": 12, "fisheye_camera": 14}  # pinhole_camera with a seed distortion: 13
 
 #: pixels per dispatch (16 bytes each in the SSBO)
 CHUNK_PIXELS = 1 << 22
@@ -32,6 +33,23 @@ def gl_params(model, size):
     w, h = _size(size)
     if name not in MODEL_IDS:
         raise NotImplementedError(f"no GLSL twin for model {name!r}")
+    if name == "pinhole_camera":
+        from toolkit.projection.distortion import SeedDistortion
+        from toolkit.projection.gl_lens import lens_uniforms
+
+        fx, fy, cx, cy = model.intrinsics(size)
+        p[0] = [fx / w, fy / h, (cx + 0.5) / w, (cy + 0.5) / h]
+        if model.distortion is not None:
+            _, c = lens_uniforms(model.distortion)
+            p[1:] = c
+        mid = 13 if isinstance(model.distortion, SeedDistortion) else 12
+        return mid, p.astype(np.float32)
+    if name == "fisheye_camera":
+        lens = model._lens_for(size)
+        p[0] = [lens.fx / w, lens.fy / h, (lens.cx + 0.5) / w, (lens.cy + 0.5) / h]
+        p[1] = lens.k
+        p[2, :2] = [lens.theta_max, lens.theta_d_max]
+        return MODEL_IDS[name], p.astype(np.float32)
     if MODEL_IDS[name] == 1:
         p[0] = [*aov_scale(model.fov_type(), size), model.k, model.h]
         ck = np.tan(model.k * model.h) if model.k > 0 else np.sin(model.k * model.h)
