@@ -153,3 +153,32 @@ def test_chunked_trace_equals_one_piece_and_reports_progress(small_venue, monkey
     for a, b in ((whole.world_position, parts.world_position), (whole.status, parts.status),
                  (whole.mirror_point, parts.mirror_point), (whole.path_length, parts.path_length)):
         np.testing.assert_array_equal(a, b)
+
+
+def test_venue_mesh_mirror_agrees_with_the_analytic_mirror_within_chord_error(small_venue):
+    from toolkit.bake.raycast import MeshMirror, TraceScene
+    from toolkit.bake.scene import build_trace_scene
+    from toolkit.venue.geometry import mirror_mesh
+
+    venue, _ = small_venue("mirror-dome", size=(96, 54))
+    proj = venue.projectors[0]
+    exact = build_trace_scene(venue)
+    m = venue.mirrors[0]
+    mesh = mirror_mesh(m, venue.base_dir)
+    tri = mesh.triangles
+    a, b, c = (np.linalg.norm(tri[:, i] - tri[:, j], axis=1) for i, j in ((1, 2), (2, 0), (0, 1)))
+    area = 0.5 * np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)
+    ok = area > 1e-14
+    circ = (a[ok] * b[ok] * c[ok] / (4 * area[ok])).max()
+    chord = m.radius_m - np.sqrt(m.radius_m ** 2 - min(circ, m.radius_m) ** 2)
+    meshed = TraceScene(exact.surfaces, [MeshMirror(np.asarray(mesh.vertices), np.asarray(mesh.faces), name=m.name,
+                                                    vertex_normals=np.asarray(mesh.vertex_normals))])
+    ea = bake_projector(venue, proj, scene=exact)
+    mb = bake_projector(venue, proj, scene=meshed)
+    both = ea.mirror_ok & mb.mirror_ok
+    assert both.sum() > 0.97 * ea.mirror_ok.sum()
+    radial = np.abs(np.linalg.norm(mb.mirror_point[both] - np.asarray(m.center), axis=1) - m.radius_m)
+    assert radial.max() <= chord * (1 + 1e-6), (radial.max(), chord)
+    # and the lit dome points stay within a few centimetres (normal interpolation error x throw)
+    lit = ea.hit & mb.hit
+    assert np.median(np.linalg.norm(ea.world_position[lit] - mb.world_position[lit], axis=1)) < 0.02
