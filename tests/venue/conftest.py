@@ -7,36 +7,7 @@ from pathlib import Path
 
 import pytest
 
-BASE = """\
-version: 1
-name: t
-surfaces:
-  - type: dome
-    name: dome
-    center: [0, 0, 0]
-    radius_m: 2.5
-mirrors:
-  - type: sphere
-    name: mirror
-    center: [0, -2, 0.4]
-    radius_m: 0.25
-    cap: {axis: [0, 1, 0], half_angle_deg: 90}
-projectors:
-  - name: proj
-    resolution: [1920, 1080]
-    pose:
-      position: [0, -0.9, 0.4]
-      look_at: [0, -2, 0.4]
-      up: [0, 0, 1]
-    lens:
-      type: pinhole
-      throw_ratio: 1.8
-    mirror: mirror
-    brightness: {lumens: 3000}
-viewer:
-  position: [0, 0, 1.2]
-effects: [mirror, inverse_square]
-"""
+BASE = (Path(__file__).with_name("base_venue.yaml")).read_text(encoding="utf-8")  # line numbers matter to the tests
 
 LINE_RE = re.compile(r"^(?P<file>[^\n]+?):(?P<line>\d+):(?P<col>\d+): (?P<path>\S+): (?P<msg>.+)$")
 

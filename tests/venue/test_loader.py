@@ -122,3 +122,20 @@ def test_nesting_budget(write_venue):
     with pytest.raises(VenueError, match="nested deeper than 64 levels") as exc:
         load_venue(write_venue(text))
     assert exc.value.line == 64
+
+
+def test_lone_surrogate_escape_rejected(write_venue):
+    with pytest.raises(VenueError, match="unpaired surrogate"):
+        load_venue(write_venue('version: 1\nname: "\\ud800"\n'))
+
+
+def test_json_surrogate_pairs_are_read_by_json(write_venue, base_text):
+    data = read_document(write_venue(base_text)).data
+    data["description"] = "dome \U00010000"
+    v = load_venue(write_venue(json.dumps(data), "v.json"))  # json.dumps writes a \\ud800\\udc00 pair
+    assert v.description == "dome \U00010000"
+
+
+def test_absurd_numbers_rejected(write_venue, base_text):
+    with pytest.raises(VenueError, match=r"absurdly large \(allowed: numbers with \|x\| <= 1e\+06\)"):
+        load_venue(write_venue(base_text.replace("radius_m: 2.5", "radius_m: 1e300")))

@@ -87,8 +87,9 @@ def _tag(node) -> str:
 class _Builder:
     """Turn a composed YAML node graph into plain data, expanding aliases under a node budget."""
 
-    def __init__(self, file: str):
+    def __init__(self, file: str, check_unicode: bool = True):
         self.file = file
+        self.check_unicode = check_unicode  # off for JSON: json.loads decodes surrogate pairs, ruamel does not
         self.count = 0
         self.locations: dict = {(): (1, 1)}
 
@@ -151,6 +152,11 @@ class _Builder:
     def scalar(self, node, tag: str, path: tuple) -> Any:
         v = node.value
         if tag == _TAG + "str" or tag == _TAG + "timestamp":
+            try:
+                if self.check_unicode:
+                    v.encode("utf-8")
+            except UnicodeEncodeError:
+                raise self.err(node, path, "string holds an unpaired surrogate escape", allowed="valid Unicode text") from None
             return v
         if tag == _TAG + "null":
             return None
@@ -290,8 +296,10 @@ def read_document(path: str | os.PathLike) -> Document:
         return Document(shown, json_data, {(): (1, 1)})  # valid JSON the YAML parser dislikes: no positions
     if node is None:
         raise VenueError("the venue file is empty", file=shown, path=(), allowed="a mapping with version, name, surfaces, projectors")
-    builder = _Builder(shown)
+    builder = _Builder(shown, check_unicode=json_data is None)
     data = builder.build(node, (), ())
+    if json_data is not None:
+        data = json_data  # json.loads is the reference for JSON values; the YAML pass only gives positions
     if not isinstance(data, dict):
         raise VenueError("the top level must be a mapping", file=shown, path=(), allowed="version, name, surfaces, projectors, ...")
     return Document(shown, data, builder.locations)

@@ -32,6 +32,8 @@ from toolkit.venue import pose as pose_math
 from toolkit.venue.errors import closest
 
 MAX_RESOLUTION = 16384
+#: every real number in a venue (metres, degrees, coefficients, lumens) is within +-NUMBER_LIMIT
+NUMBER_LIMIT = 1e6
 EFFECTS = ("mirror", "inverse_square", "incidence", "blend", "lens_distortion", "npp", "vignetting")
 MESH_SUFFIXES = (".obj", ".ply", ".stl", ".glb", ".off")
 UNITS_TO_M = {"m": 1.0, "cm": 0.01, "mm": 0.001, "in": 0.0254, "ft": 0.3048}
@@ -82,6 +84,8 @@ def _number(value: Any) -> float:
         f = math.inf
     if not math.isfinite(f):
         raise fail(f"{value} is not a finite number", allowed="a finite number (no NaN or Inf)")
+    if abs(f) > NUMBER_LIMIT:
+        raise fail(f"{value:g} is absurdly large", allowed=f"numbers with |x| <= {NUMBER_LIMIT:g}")
     return f
 
 
