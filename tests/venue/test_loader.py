@@ -139,3 +139,8 @@ def test_json_surrogate_pairs_are_read_by_json(write_venue, base_text):
 def test_absurd_numbers_rejected(write_venue, base_text):
     with pytest.raises(VenueError, match=r"absurdly large \(allowed: numbers with \|x\| <= 1e\+06\)"):
         load_venue(write_venue(base_text.replace("radius_m: 2.5", "radius_m: 1e300")))
+
+
+def test_json_lone_surrogate_rejected(write_venue):
+    with pytest.raises(VenueError, match="unpaired surrogate"):
+        load_venue(write_venue('{"version": 1, "name": "\\ud800"}', "v.json"))

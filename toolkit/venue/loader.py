@@ -264,7 +264,12 @@ def _check_json(text: str, file: str) -> Any:
         return out
 
     try:
-        return json.loads(text, parse_constant=no_constant, object_pairs_hook=pairs)
+        data = json.loads(text, parse_constant=no_constant, object_pairs_hook=pairs)
+        json.dumps(data, ensure_ascii=False).encode("utf-8")  # an unpaired \ud800 escape fails here
+        return data
+    except UnicodeEncodeError:
+        raise VenueError("a string holds an unpaired surrogate escape", file=file, path=(),
+                         allowed="valid Unicode text") from None
     except json.JSONDecodeError as exc:
         raise VenueError(f"JSON syntax error: {exc.msg}", file=file, line=exc.lineno, col=exc.colno, path=(),
                          allowed="strict JSON") from None
