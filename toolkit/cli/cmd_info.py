@@ -25,6 +25,8 @@ def _surface_summary(s) -> dict:
         d.update(height_m=s.height_m, arc_deg=list(s.arc_deg))
     if s.type in ("plane", "box"):
         d.update(center=_r(s.center), size_m=list(s.size_m))
+    if s.type == "plane":
+        d["normal"] = _r(np.asarray(s.normal) / np.linalg.norm(s.normal))
     if s.type == "mesh":
         d.update(file=s.file, unit=s.unit, up_axis=s.up_axis)
     return d
@@ -83,8 +85,12 @@ def _text(s: dict) -> str:
         if lens["type"] == "pinhole":
             lt = (f"pinhole throw {lens['throw_ratio']:.3g} (h {lens['fov_deg']['horizontal']:.1f} deg, "
                   f"v {lens['fov_deg']['vertical']:.1f} deg), shift {lens['shift']}")
+            if lens["distortion"]:
+                lt += f", {lens['distortion']} distortion"
         else:
             lt = f"fisheye {lens['model']}"
+        if lens["npp"]:
+            lt += ", floating NPP table"
         lines.append(f"    {p['name']}: {p['resolution'][0]}x{p['resolution'][1]} at {p['position']} looking {p['forward']}, "
                      f"{lt}" + (f", via mirror {p['mirror']}" if p["mirror"] else ""))
     lines.append(f"  surfaces ({len(s['surfaces'])}):")
