@@ -45,7 +45,7 @@ def test_viewer_outside_the_dome_is_masked_with_a_warning(small_venue, tmp_path)
     bakes = bake_venue(venue, tmp_path / "bake")
     res = compute_maps(venue, bakes, eye=[0.0, 0.0, 4.0])
     assert res.projectors[0].valid.mean() < 0.05
-    assert any("is outside dome 'dome'" in w for w in res.warnings)
+    assert any("is on or outside dome 'dome'" in w for w in res.warnings)
     assert np.isfinite(res.projectors[0].dirs).all()
 
 
@@ -62,3 +62,14 @@ def test_room_mapping_blend_sums_to_one_where_projectors_overlap(small_venue, tm
     assert len(written) == 9
     blend = read_exr(tmp_path / "maps" / "left" / "blend.exr")
     np.testing.assert_allclose(blend["R"], blend["W"] ** (1 / venue.blend.gamma if venue.blend else 1 / 2.2), atol=1e-6)
+
+
+def test_viewer_at_a_lit_surface_point_masks_that_pixel(small_venue, tmp_path):
+    venue, _ = small_venue("cave", size=(48, 27))
+    bakes = bake_venue(venue, tmp_path / "bake")
+    b = bakes.projectors[0].bake
+    eye = b.world_position[13, 20]
+    res = compute_maps(venue, bakes, eye=eye)
+    pm = res.projectors[0]
+    assert not pm.valid[13, 20] and (pm.dirs[13, 20] == 0).all()
+    assert np.isfinite(pm.dirs).all() and (pm.dirs[~pm.valid] == 0).all()  # the wall is seen edge-on

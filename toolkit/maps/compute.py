@@ -85,7 +85,7 @@ def viewer_outside_messages(venue, eye) -> list[str]:
         if s.type in ("dome", "sphere") and (s.type == "dome" or getattr(s, "inside", True)):
             dist = float(np.linalg.norm(eye - np.asarray(s.center, dtype=np.float64)))
             if dist >= s.radius_m:
-                msgs.append(f"viewer at {tuple(round(float(x), 3) for x in eye)} is outside {s.type} {s.name!r} "
+                msgs.append(f"viewer at {tuple(round(float(x), 3) for x in eye)} is on or outside {s.type} {s.name!r} "
                             f"({dist:.3f} m from its centre, radius {s.radius_m:g} m): it sees the dome's back")
     return msgs
 
