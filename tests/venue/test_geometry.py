@@ -42,7 +42,9 @@ def test_sphere_inside_and_outside():
     outside = surface_mesh(S.SphereSurface(type="sphere", name="s", radius_m=1.0, inside=False))
     assert inside.area == pytest.approx(4 * np.pi, rel=2e-3)
     assert _facing(inside, (0, 0, 0)) == 1.0 and _facing(outside, (0, 0, 0)) == 0.0
-    assert outside.is_watertight is False or outside.volume > 0  # no merged seam needed; outward when closed
+    assert inside.is_watertight and outside.is_watertight  # no seam: the azimuth wraps, the poles are one vertex
+    assert outside.volume == pytest.approx(4 / 3 * np.pi, rel=5e-3)
+    assert inside.volume == pytest.approx(-outside.volume)  # inward winding: negative signed volume
 
 
 def test_cylinder_arc():
@@ -71,6 +73,7 @@ def test_plane_frame():
 def test_box_inside():
     m = surface_mesh(S.BoxSurface(type="box", name="b", center=(0, 0, 1), size_m=(2, 3, 2)))
     assert m.area == pytest.approx(2 * (6 + 4 + 6))
+    assert m.is_watertight and m.volume == pytest.approx(-12.0)
     assert _facing(m, (0, 0, 1)) == 1.0
 
 
@@ -135,3 +138,20 @@ def test_mesh_garbage_is_malformed(tmp_path):
     (tmp_path / "t.off").write_text("OFF\n3 1 0\n0 0 0\n1 0 0\nbanana\n3 0 1 2\n")
     with pytest.raises(MeshFileError):
         surface_mesh(S.MeshSurface(type="mesh", name="t", file="t.off"), tmp_path)
+
+
+@pytest.mark.parametrize("ext, kwargs", [("obj", {}), ("ply", {"encoding": "binary"}), ("ply", {"encoding": "ascii"}),
+                                         ("stl", {}), ("stl_ascii", {}), ("off", {}), ("glb", {})])
+def test_mesh_formats_round_trip_and_header_face_counts(tmp_path, ext, kwargs):
+    import trimesh
+
+    from toolkit.venue.meshfiles import count_faces
+
+    box = trimesh.creation.box(extents=(1, 2, 3))
+    suffix = "stl" if ext == "stl_ascii" else ext
+    path = tmp_path / f"box.{suffix}"
+    box.export(path, file_type=ext, **kwargs)
+    assert count_faces(path) == 12
+    m = surface_mesh(S.MeshSurface(type="mesh", name="b", file=path.name, unit="mm"), tmp_path)
+    assert len(m.faces) == 12
+    np.testing.assert_allclose(m.extents, [0.001, 0.002, 0.003], atol=1e-9)
