@@ -69,3 +69,13 @@ def test_export_bourke_and_mpcdi_from_the_cli(run_cli, tiny_venue, tmp_path):
     assert code == 0 and "pano.zip" in out
     code, out, err = run_cli("export", venue, "--format", "obj", "-o", tmp_path / "x")
     assert code == 2 and "allowed bourke, mpcdi" in err
+
+
+def test_plan_shows_cached_passes_after_a_bake(run_cli, tiny_venue, tmp_path):
+    venue = tiny_venue("cave")
+    assert run_cli("bake", venue, "-o", tmp_path / "b")[0] == 0
+    code, out, err = run_cli("plan", venue, "--bake", tmp_path / "b", "--stage", "bake")
+    assert code == 0 and "cached" in out and "perspective_map" not in out
+    assert "0 to run" in out
+    code, out, err = run_cli("plan", venue, "--stage", "nope")
+    assert code == 2 and "allowed bake, maps, all" in err

@@ -13,6 +13,7 @@ def register(app: typer.Typer) -> None:
     def plan(
         venue: Optional[Path] = typer.Argument(None, help="venue file; default: the built-in mirror-dome"),
         bake_dir: Optional[Path] = typer.Option(None, "--bake", help="bake folder to check the cache against"),
+        stage: str = typer.Option("all", "--stage", help="requested outputs: bake, maps or all"),
     ) -> None:
         """Print which passes run, are cached or are skipped (and why) for bake + maps."""
         from rich.console import Console
@@ -21,9 +22,13 @@ def register(app: typer.Typer) -> None:
         from toolkit.bake.plan import plan_venue
         from toolkit.venue import default_venue_path, load_venue
 
+        from toolkit.errors import InputError
+
+        if stage not in ("bake", "maps", "all"):
+            raise InputError(f"--stage {stage!r}: allowed bake, maps, all")
         path = venue if venue is not None else default_venue_path()
         v = load_venue(path)
-        steps = plan_venue(v, bake_dir)
+        steps = [s for s in plan_venue(v, bake_dir) if stage == "all" or s["stage"] == stage]
         table = Table(title=f"pass graph of {v.name!r} (effects: {', '.join(sorted(v.effects)) or 'none'})")
         for col in ("projector", "stage", "output", "action", "reason"):
             table.add_column(col)
