@@ -65,13 +65,15 @@ vec3 vstk_universal_project(vec3 v, vec4 p[4]) {
         ok = ok && -k * theta <= 0.5 * VSTK_PI * (1.0 + 2e-7);
         r = sin(k * theta) / ck;
     }
-    bool axis = rho <= 1e-7 * n;
+    bool near = rho <= 1e-7 * n;
+    bool axis = length(w.xy) <= 1e-7 * n;
     bool ring = axis && w.z <= 0.0;
+    ok = ok && !(near && !axis && w.z <= 0.0);
     vec2 f;
     if (ring) {
         f = vec2(r, 0.0);
         ok = ok && l > 0.0;
-    } else if (axis) {
+    } else if (near) {
         f = w.xy / (t0 * n);
     } else {
         f = w.xy * (r / rho);

@@ -205,3 +205,19 @@ def test_bad_inputs_are_masked_not_nan(spec):
     st_, ok2 = m.project(np.array([[np.nan, 0, 1], [0, 0, 0], [np.inf, 0, 1], [1e-320, 0, 0], [1e300, 1e300, 1e300]]),
                          (8, 8))
     assert _finite(st_) and not ok2[:3].any()
+
+
+def test_nearly_cylindrical_back_direction():
+    # l -> 0: rho = sqrt(l)|wy| vanishes off the axis; the direction is not on the back ring
+    m = UniversalModel(fov=203, k=0, l=1.1754943508222875e-38, s=1, fov_type="vertical")
+    v = np.array([0.0, 1.0, -1.0]) / np.sqrt(2)
+    st_, ok = m.project(v, (1920, 1080))
+    if ok:  # if it were valid it would have to come back
+        d, _ = m.unproject(st_, (1920, 1080))
+        assert np.abs(d - v).max() < 1e-9
+    assert not ok and np.all(st_ == 0)
+    # the true back point is still the ring
+    st2, ok2 = m.project(np.array([0.0, 0.0, -1.0]), (1920, 1080))
+    assert ok2
+    d2, _ = m.unproject(st2, (1920, 1080))
+    np.testing.assert_allclose(d2, [0, 0, -1], atol=1e-12)

@@ -19,7 +19,7 @@ from __future__ import annotations
 import numpy as np
 
 from toolkit.errors import InputError
-from toolkit.projection.base import AOV_TYPES, ViewModel, _inside, as_points, normalize
+from toolkit.projection.base import AOV_TYPES, ViewModel, _size, aov_scale, as_points
 
 __all__ = ["FullDome"]
 
@@ -87,16 +87,7 @@ class FullDome(ViewModel):
         g = self.st_to_f(st, size)
         r = np.hypot(g[..., 0], g[..., 1])
         # |g| changes by about 2 * scale / pixels per pixel
-        from toolkit.projection.base import _size, aov_scale
-
         w, h = _size(size)
         sc = aov_scale(self.fov_type(), size)
         dr = 2.0 * max(sc[0] / w, sc[1] / h) * np.sqrt(2.0)
         return np.clip((1.0 - r) / dr + 0.5, 0.0, 1.0)
-
-    def project(self, dirs, size):  # the circle, not only the picture, bounds the valid set
-        st, ok = super().project(dirs, size)
-        return _inside(st, ok)
-
-
-del normalize

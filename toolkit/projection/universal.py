@@ -150,15 +150,16 @@ class UniversalModel(ViewModel):
         theta = np.arctan2(rho, wz)
         r, okr = r_of_theta(theta, self.k, self.h)
         ok &= okr
-        axis = rho <= _R_SMALL * n
-        front = axis & (wz > 0)
+        near = rho <= _R_SMALL * n  # theta ~ 0 or ~ pi: use the limit of R / rho
+        axis = np.hypot(wx, wy) <= _R_SMALL * n  # on the optical axis (front or back)
         ring = axis & (wz <= 0)  # theta = pi: the back point maps to a ring; pick its +x point
-        ratio = np.where(axis, 1.0 / (self.t0 * n), r / np.where(axis, 1.0, rho))
+        # theta ~ pi off the axis happens only for l ~ 0 (rho ~ sqrt(l) |wy|): f_y would be ~1/sqrt(l)
+        ok &= ~(near & ~axis & (wz <= 0))
+        ratio = np.where(near, 1.0 / (self.t0 * n), r / np.where(near, 1.0, rho))
         fx = np.where(ring, r, wx * ratio)
         fy = np.where(ring, 0.0, wy * ratio)
         if self.l == 0.0:
-            ok &= ~ring  # cylindrical: straight back along the vertical plane is not reached
-        del front
+            ok &= ~ring  # cylindrical: straight back is not reached
         f = np.stack([fx, fy], axis=-1)
         return f, ok
 
