@@ -182,3 +182,21 @@ def test_save_venue_round_trip(tmp_path, suffix):
         assert load_venue(p).model_dump() == v.model_dump()
     with pytest.raises(InputError, match="unknown venue file type"):
         save_venue(v, tmp_path / "x.txt")
+
+
+def test_error_lines_stay_short(write_venue, base_text):
+    e = _err(write_venue, base_text.replace("radius_m: 2.5", "radius_m: " + "x" * 5000))
+    assert len(str(e)) < 400 and "xxx..." in str(e)
+    e = _err(write_venue, base_text.replace("radius_m: 2.5", "r" * 5000 + ": 2.5"))
+    assert len(str(e)) < 400
+
+
+def test_long_unknown_key_is_shortened_in_the_path(write_venue, base_text):
+    import json
+
+    from toolkit.venue.loader import read_document
+
+    data = read_document(write_venue(base_text)).data
+    data["surfaces"][0]["k" * 3000] = 1
+    e = _err(write_venue, json.dumps(data))
+    assert len(str(e)) < 400 and "surfaces[0].kkk" in str(e) and "unknown key" in str(e)

@@ -351,7 +351,7 @@ def _num_text(v: Any) -> str:
 
 def _message(err: dict, path: tuple) -> tuple[str, str | None, tuple]:
     """(message, allowed, path) of one pydantic error dict."""
-    from toolkit.venue.schema import TAGS_BY_KEY, describe
+    from toolkit.venue.schema import TAGS_BY_KEY, describe, short
 
     typ = err["type"]
     ctx = err.get("ctx") or {}
@@ -371,7 +371,7 @@ def _message(err: dict, path: tuple) -> tuple[str, str | None, tuple]:
             return f"missing required key {disc!r}", ", ".join(tags), path + (disc,)
         tag = ctx.get("tag")
         hint = closest(str(tag), tags)
-        return (f"unknown {disc} {tag!r}" + (f"; did you mean {hint!r}?" if hint else ""),
+        return (f"unknown {disc} {short(tag)}" + (f"; did you mean {hint!r}?" if hint else ""),
                 ", ".join(tags), path + (disc,))
     if typ == "literal_error":
         choices = _quoted_choices(str(ctx.get("expected", "")))
@@ -395,7 +395,7 @@ def _message(err: dict, path: tuple) -> tuple[str, str | None, tuple]:
     if typ in ("string_type",):
         return f"expected a string, got {describe(value)}", "a quoted or plain string", path
     if typ == "string_pattern_mismatch":
-        return f"{value!r} is not a valid name", "letters, digits, '_', '.', '-' (starting with a letter or digit, at most 64)", path
+        return f"{short(value)} is not a valid name", "letters, digits, '_', '.', '-' (starting with a letter or digit, at most 64)", path
     if typ in ("model_type", "model_attributes_type", "dict_type", "model_attributes_type"):
         key_name = next((p for p in reversed(path) if isinstance(p, str)), "")
         tags = TAGS_BY_KEY.get(key_name)

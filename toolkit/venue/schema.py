@@ -52,6 +52,12 @@ def fail(message: str, *, key: str | None = None, allowed: str | None = None) ->
     return PydanticCustomError("venue", "{message}", {"message": message, "key": key or "", "allowed": allowed or ""})
 
 
+def short(text: Any, limit: int = 40) -> str:
+    """``repr`` of a string cut to about ``limit`` characters (error lines stay short)."""
+    text = str(text)
+    return repr(text if len(text) <= limit else text[: limit - 3] + "...")
+
+
 def describe(value: Any) -> str:
     """A short description of a parsed value's type for messages."""
     if value is None:
@@ -59,7 +65,7 @@ def describe(value: Any) -> str:
     if isinstance(value, bool):
         return f"{str(value).lower()} (a boolean)"
     if isinstance(value, str):
-        return f"the string {value!r}"
+        return f"the string {short(value)}"
     if isinstance(value, (list, tuple)):
         return "a list"
     if isinstance(value, dict):
@@ -148,7 +154,7 @@ class VenueModel(BaseModel):
             for key in data:
                 if key not in cls.model_fields:
                     hint = closest(str(key), allowed)
-                    msg = f"unknown key {key!r}" + (f"; did you mean {hint!r}?" if hint else "")
+                    msg = f"unknown key {short(key)}" + (f"; did you mean {hint!r}?" if hint else "")
                     raise fail(msg, key=str(key), allowed=", ".join(allowed))
         elif data is not None and not isinstance(data, BaseModel):
             raise fail(f"expected a mapping, got {describe(data)}", allowed="a mapping of keys " + ", ".join(cls.model_fields))
