@@ -198,5 +198,7 @@ def test_long_unknown_key_is_shortened_in_the_path(write_venue, base_text):
 
     data = read_document(write_venue(base_text)).data
     data["surfaces"][0]["k" * 3000] = 1
-    e = _err(write_venue, json.dumps(data))
-    assert len(str(e)) < 400 and "surfaces[0].kkk" in str(e) and "unknown key" in str(e)
+    with pytest.raises(VenueError) as exc:
+        load_venue(write_venue(json.dumps(data), "v.json"))
+    e = str(exc.value)
+    assert len(e) < 400 and "surfaces[0].kkk" in e and "unknown key" in e
