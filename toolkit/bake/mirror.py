@@ -55,8 +55,10 @@ def reflect(dirs: np.ndarray, normals: np.ndarray) -> np.ndarray:
     return normalize(d - 2.0 * np.sum(d * n, axis=-1, keepdims=True) * n)
 
 
-def ray_sphere_roots(origins, dirs, center, radius):
+def ray_sphere_roots(origins, dirs, center, radius, *, unit: bool = False):
     """Both ray parameters where ``o + t d`` (``d`` unit) meets the sphere.
+
+    ``unit=True`` promises that ``dirs`` are already unit vectors (skips the normalization).
 
     Returns
     -------
@@ -66,10 +68,11 @@ def ray_sphere_roots(origins, dirs, center, radius):
         True where the line meets the sphere (discriminant > 0).
     """
     o, d, _ = _as_rays(origins, dirs)
-    d = normalize(d)
+    if not unit:
+        d = normalize(d)
     oc = o - np.asarray(center, dtype=np.float64)
-    b = np.sum(d * oc, axis=-1)
-    c = np.sum(oc * oc, axis=-1) - float(radius) ** 2
+    b = np.einsum("ij,ij->i", d, oc)
+    c = np.einsum("ij,ij->i", oc, oc) - float(radius) ** 2
     disc = b * b - c
     real = disc > 0.0
     sq = np.sqrt(np.where(real, disc, 0.0))

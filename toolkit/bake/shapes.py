@@ -1,6 +1,7 @@
 """Exact ray intersection with the venue's analytic surfaces (pure numpy).
 
-Every shape answers ``intersect(origins, dirs) -> ShapeHit``: the nearest hit in front of the ray
+Every shape answers ``intersect(origins, dirs) -> ShapeHit`` for ``(n, 3)`` float64 origins and
+*unit* directions (the tracer normalizes them once): the nearest hit in front of the ray
 origin that lies on the shape's bounded part, the *lit-side* normal there (the side that faces the
 audience), and a hit mask. Whether the ray arrives on the lit side or from behind is decided by the
 tracer from the sign of ``dirs . normal``.
@@ -68,14 +69,14 @@ class Sphere:
 
     def intersect(self, origins: np.ndarray, dirs: np.ndarray) -> ShapeHit:
         c = np.asarray(self.center, dtype=np.float64)
-        t0, t1, real = ray_sphere_roots(origins, dirs, c, self.radius_m)
+        t0, t1, real = ray_sphere_roots(origins, dirs, c, self.radius_m, unit=True)
         p0 = origins + t0[:, None] * dirs
         p1 = origins + t1[:, None] * dirs
         ok0 = real & (t0 > T_MIN) & self._bounded(p0)
         ok1 = real & (t1 > T_MIN) & self._bounded(p1)
         t, hit = _pick_root(t0, t1, ok0, ok1)
         p = origins + np.where(hit, t, 0.0)[:, None] * dirs
-        n = self._lit_normal(normalize(p - c))
+        n = self._lit_normal((p - c) / self.radius_m)
         return ShapeHit(t, np.where(hit[:, None], n, 0.0), hit)
 
 
@@ -97,8 +98,8 @@ class Dome(Sphere):
         self.axis = _rot_x(self.tilt_deg) @ np.array([0.0, 0.0, 1.0])
 
     def _bounded(self, points: np.ndarray) -> np.ndarray:
-        u = normalize(points - np.asarray(self.center, dtype=np.float64))
-        sin_e = u @ self.axis
+        # points lie on the sphere: (p - c) . axis / r is the sine of the elevation
+        sin_e = ((points - np.asarray(self.center, dtype=np.float64)) @ self.axis) / self.radius_m
         lo, hi = np.sin(np.radians(self.elevation_deg[0])), np.sin(np.radians(self.elevation_deg[1]))
         return (sin_e >= lo - 1e-12) & (sin_e <= hi + 1e-12)
 
@@ -242,7 +243,7 @@ class SphereMirror:
 
     def intersect(self, origins: np.ndarray, dirs: np.ndarray) -> ShapeHit:
         c = np.asarray(self.center, dtype=np.float64)
-        t0, _t1, real = ray_sphere_roots(origins, dirs, c, self.radius_m)
+        t0, _t1, real = ray_sphere_roots(origins, dirs, c, self.radius_m, unit=True)
         outside = np.sum((origins - c) ** 2, axis=-1) > self.radius_m ** 2
         hit = real & outside & (t0 > T_MIN)
         t = np.where(hit, t0, np.inf)
