@@ -21,6 +21,12 @@ def test_scalars_follow_yaml_1_2(write_venue):
     assert d["i"] is None and d["j"] is True
 
 
+def test_more_yaml_1_2_scalars(write_venue):
+    d = read_document(write_venue("a: [.5, 5., +1, -0, 0b101, 1.5e+3, 1E3, .Inf, -.INF, TRUE, False, Yes, ~, 12:30]\n")).data
+    assert d["a"][:9] == [0.5, 5.0, 1, 0, 5, 1500.0, 1000.0, float("inf"), float("-inf")]
+    assert d["a"][9:] == [True, False, "Yes", None, "12:30"]
+
+
 def test_locations_are_one_based_key_positions(write_venue, base_text):
     doc = read_document(write_venue(base_text))
     assert doc.locations[("projectors", 0, "pose", "up")] == (20, 7)

@@ -167,13 +167,13 @@ class _Builder:
         if tag == _TAG + "int":
             s = v.replace("_", "")
             try:
-                if s.lower().startswith(("0x", "-0x", "+0x")):
-                    return int(s, 16)
-                if s.lower().startswith(("0o", "-0o", "+0o")):
-                    return int(s.replace("o", "").replace("O", ""), 8)
                 return int(s, 10)
             except ValueError:
-                raise self.err(node, path, f"{v!r} is not an integer", allowed="decimal integers") from None
+                pass
+            try:
+                return int(s, 0)  # 0x1F, 0o17, 0b101
+            except ValueError:
+                raise self.err(node, path, f"{v!r} is not an integer", allowed="decimal, 0x, 0o or 0b integers") from None
         if tag == _TAG + "float":
             s = v.replace("_", "").lower()
             if s in (".nan", "+.nan", "-.nan"):
