@@ -1,10 +1,10 @@
-// Cone (tile of the map) against cap (primitive) overlap, and an ordered workgroup compaction.
-// numpy twin: toolkit/raster/binning.py (tile_cones, cone_cap_overlap).
-// Tile record (2 vec4): (axis, half-angle; < 0 for a tile without valid pixels), (max pixel angle, 0, 0, 0).
-// The margin grows with the primitive's line width: pixel_angle * (width / 2 + 3.5).
-bool vs_cone_cap_overlap(vec4 t0, vec4 t1, vec4 cap, vec4 q5) {
+// Cone (a tile of the map) against cap (a primitive's bounding cap) overlap.
+// numpy twin: toolkit/raster/binning.py (cone_cap_overlap).
+// Tile record (2 vec4): (axis, half-angle g incl. the ramp margin; g < 0: no valid pixel), (cos g, sin g, 0, 0).
+// Primitive binning record (vec4): (cos b, sin b, b, 0), b = cap angle incl. the line-width margin;
+// the cap axis is the primitive record's q0.xyz.
+bool vs_cone_cap_overlap(vec4 t0, vec4 t1, vec3 cap_axis, vec4 pb) {
     if (t0.w < 0.0) return false;
-    float total = t0.w + q5.x + t1.x * (0.5 * q5.y + 3.5);
-    if (total >= 3.14159265) return true;
-    return dot(t0.xyz, cap.xyz) >= cos(total) - 1e-6;
+    if (t0.w + pb.z >= 3.14159265) return true;
+    return dot(t0.xyz, cap_axis) >= t1.x * pb.x - t1.y * pb.y - 1e-6;  // cos(g + b)
 }

@@ -9,6 +9,26 @@
 #ifndef GUARD_PX
 #define GUARD_PX 3.0
 #endif
+// Specialization (llvmpipe executes both sides of a divergent branch, so unused paths are compiled out):
+// HAS_TRI / HAS_LINE / HAS_PARTICLE: primitive kinds present; NEED_TEX / NEED_NORMAL / NEED_BUMP: attributes.
+#ifndef HAS_TRI
+#define HAS_TRI 1
+#endif
+#ifndef HAS_LINE
+#define HAS_LINE 1
+#endif
+#ifndef HAS_PARTICLE
+#define HAS_PARTICLE 1
+#endif
+#ifndef NEED_TEX
+#define NEED_TEX 1
+#endif
+#ifndef NEED_NORMAL
+#define NEED_NORMAL 1
+#endif
+#ifndef NEED_BUMP
+#define NEED_BUMP 1
+#endif
 #define PRIM_NQ 16
 #define FLAG_NORMAL 1
 #define FLAG_TEXTURE 2
@@ -28,6 +48,7 @@ float vs_fragment(int p, vec3 G, vec3 dx, vec3 dy, float delta, out bool inside,
     float gcx = dot(dx, q0.xyz) * inv_s, gcy = dot(dy, q0.xyz) * inv_s;
     vec4 q4 = prim[b + 4];
     int kind = int(q4.w);
+#if HAS_TRI
     if (kind == 0) {
 #if MITER
         float m = vs_edge_step(gc, gcx, gcy, delta, true);
@@ -52,7 +73,9 @@ float vs_fragment(int p, vec3 G, vec3 dx, vec3 dy, float delta, out bool inside,
         bary = sb > 0.0 ? bb / sb : vec3(1.0 / 3.0);
         return m;
     }
+#endif
     vec4 q5 = prim[b + 5];
+#if HAS_LINE
     if (kind == 1) {
         vec4 q1 = prim[b + 1];
         float g = dot(G, q1.xyz);
@@ -80,6 +103,8 @@ float vs_fragment(int p, vec3 G, vec3 dx, vec3 dy, float delta, out bool inside,
         r = clamp(r, q4.y, q4.z);
         return m;
     }
+#endif
+#if HAS_PARTICLE
     // particle
     bool eye_in = q0.w <= -1.0;
     float m = eye_in ? 1.0 : vs_edge_step(gc, gcx, gcy, delta, true);
@@ -92,6 +117,9 @@ float vs_fragment(int p, vec3 G, vec3 dx, vec3 dy, float delta, out bool inside,
     r = eye_in ? gp + sqrt(disc) : gp - sqrt(disc);
     r = clamp(r, q4.y, q4.z);
     return m;
+#else
+    return 0.0;
+#endif
 }
 
 // colour (base, before per-pixel lighting) and normal of a fragment; only what the flags ask for
@@ -105,15 +133,21 @@ void vs_fragment_attrs(int p, vec3 G, float r, vec3 bary, out vec3 color, out ve
     normal = vec3(0.0);
     if (kind == 0) {
         color = bary.x * c0.xyz + bary.y * c1.xyz + bary.z * c2.xyz;
+#if NEED_TEX || NEED_NORMAL
         if ((flags & (FLAG_TEXTURE | FLAG_NORMAL)) == 0) return;
         vec4 n0 = prim[b + 11], n1 = prim[b + 12], n2 = prim[b + 13];
         vec2 uv = bary.x * vec2(c0.w, c1.w) + bary.y * vec2(c2.w, n0.w) + bary.z * vec2(n1.w, n2.w);
+#endif
+#if NEED_TEX
         if ((flags & FLAG_TEXTURE) != 0) {
             ivec4 t = floatBitsToInt(mat[mi * MAT_NQ + 3]);
             color *= vs_sample_bilinear(t.x, t.y, t.z, t.w, uv, true);
         }
+#endif
+#if NEED_NORMAL
         if ((flags & FLAG_NORMAL) != 0) {
             vec3 nrm = bary.x * n0.xyz + bary.y * n1.xyz + bary.z * n2.xyz;
+#if NEED_BUMP
             if ((flags & FLAG_BUMP) != 0) {
                 ivec4 bt = floatBitsToInt(mat[mi * MAT_NQ + 4]);
                 float scale = mat[mi * MAT_NQ + 2].w;
@@ -126,12 +160,15 @@ void vs_fragment_attrs(int p, vec3 G, float r, vec3 bary, out vec3 color, out ve
                 ln = ln > 0.0 ? ln : 1.0;
                 nrm = sgn * (Nn + (f.x * cross(Nn, pv) + f.y * cross(pu, Nn)) / ln);
             }
+#endif
             float l = length(nrm);
             normal = l > 0.0 ? nrm / l : nrm;
         }
+#endif
         return;
     }
     color = c0.xyz;
+#if HAS_PARTICLE && (NEED_TEX || NEED_NORMAL)
     if (kind == 2) {
         vec3 P = prim[b + 6].xyz;
         float rad = q5.z;
@@ -147,4 +184,5 @@ void vs_fragment_attrs(int p, vec3 G, float r, vec3 bary, out vec3 color, out ve
             normal = l > 0.0 ? nrm / l : nrm;
         }
     }
+#endif
 }

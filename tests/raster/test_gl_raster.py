@@ -6,7 +6,7 @@ import pytest
 import raster_helpers as rh
 from tolerances import EDGE_COVERAGE_MEAN, WATERTIGHT_COVERAGE
 from toolkit.raster import Mesh, Particles, Scene, load_scene, rasterize_reference
-from toolkit.raster.binning import cone_cap_overlap, tile_cones
+from toolkit.raster.binning import coarse_lists, cone_cap_overlap, prim_bins, tile_cones
 from toolkit.raster.gl_raster import Rasterizer, pack_primitives, rasterize
 from toolkit.raster.primitives import build_primitives
 from toolkit.raster.reference import candidate_pairs
@@ -49,7 +49,7 @@ def test_map_prep_parity(gl_ctx, small_map, kind):
 def test_parity_with_reference(gl_ctx, demo, small_map, step, hsr):
     d, v = small_map
     ref = rasterize_reference(demo, d, v, EYE, step=step, hsr=hsr)
-    with Rasterizer(gl_ctx, d, v, tile=8, coarse=4) as r:
+    with Rasterizer(gl_ctx, d, v, tile=8, coarse=2) as r:
         g = r.render(demo, EYE, step, hsr)
     n = v.sum()
     dc = np.abs(g.coverage - ref.coverage)
@@ -70,7 +70,7 @@ def test_parity_with_reference(gl_ctx, demo, small_map, step, hsr):
 
 def test_tile_sizes_and_reuse_give_the_same_frame(gl_ctx, demo, small_map):
     d, v = small_map
-    with Rasterizer(gl_ctx, d, v, tile=16, coarse=8) as a, Rasterizer(gl_ctx, d, v, tile=4, coarse=2) as b:
+    with Rasterizer(gl_ctx, d, v, tile=16, coarse=4) as a, Rasterizer(gl_ctx, d, v, tile=4, coarse=2) as b:
         fa = a.render(demo, EYE, "pstep", "front-to-back")
         a.render(demo, EYE + 0.5, "pstep", "front-to-back")  # another frame in between
         fa2 = a.render(demo, EYE, "pstep", "front-to-back")
@@ -99,8 +99,12 @@ def test_tile_cones_are_conservative(demo, small_map):
     hit = fr["mask"] > 0
     row, col = np.divmod(pix[hit], v.shape[1])
     tiles = (row // 8) * tx + col // 8
-    ov = cone_cap_overlap(cones.reshape(-1, 2, 4), prims.cap, np.arccos(np.clip(prims.cap[:, 3], -1, 1)),
-                          prims.width)
+    ov = cone_cap_overlap(cones.reshape(-1, 2, 4), prims.cap[:, :3], prim_bins(prims, px_ang.max()))
+    offs, idx = coarse_lists(cones.reshape(-1, 2, 4), prims.cap[:, :3], prim_bins(prims, px_ang.max()))
+    for t in range(0, ty * tx, 7):  # the float32 lists: ordered, and a superset of the float64 test
+        lst = idx[offs[t]:offs[t + 1]]
+        assert np.all(np.diff(lst) > 0)
+        assert set(np.flatnonzero(ov[t])) <= set(lst.tolist())
     assert ov[tiles, pi[hit]].all()
     # and the cones do cull: far fewer pairs than tiles x primitives
     assert ov.mean() < 0.2

@@ -25,8 +25,8 @@ import numpy as np
 
 from toolkit.errors import InputError
 from toolkit.gl import load_shader
-from toolkit.raster.binning import tile_cones
-from toolkit.raster.primitives import build_primitives
+from toolkit.raster.binning import coarse_lists, prim_bins, tile_cones
+from toolkit.raster.primitives import FLAG_BUMP, FLAG_NORMAL, FLAG_TEXTURE, LINE, PARTICLE, TRI, build_primitives
 from toolkit.raster.reference import check_options
 from toolkit.raster.result import RasterResult
 from toolkit.raster.steps import map_derivatives
@@ -41,27 +41,21 @@ RAMP_CODES = {"grad": 0, "fwidth": 1}
 def pack_primitives(prims) -> np.ndarray:
     """``(P, 16, 4) float32`` records read by ``shaders/raster/fragment.glsl`` (layout there)."""
     P = len(prims)
-    q = np.zeros((P, PRIM_NQ, 4), dtype=np.float64)
+    q = np.zeros((P, PRIM_NQ, 4), dtype=np.float32)
     q[:, 0] = prims.cap
-    for k in range(3):
-        q[:, 1 + k, :3] = prims.n[:, k]
-        q[:, 1 + k, 3] = prims.elen[:, k]
-    q[:, 4] = np.stack([prims.det, prims.rmin, prims.rmax, prims.kind], axis=1)
+    q[:, 1:4, :3] = prims.n
+    q[:, 1:4, 3] = prims.elen
+    q[:, 4, 0], q[:, 4, 1], q[:, 4, 2], q[:, 4, 3] = prims.det, prims.rmin, prims.rmax, prims.kind
     q[:, 5, 0] = np.arccos(np.clip(prims.cap[:, 3], -1.0, 1.0))
-    q[:, 5, 1] = prims.width
-    q[:, 5, 2] = prims.radius
-    q[:, 5, 3] = prims.flags
+    q[:, 5, 1], q[:, 5, 2], q[:, 5, 3] = prims.width, prims.radius, prims.flags
     q[:, 6, :3], q[:, 6, 3] = prims.pos[:, 0], prims.material
     q[:, 7, :3] = prims.pos[:, 1]
     q[:, 7, 3] = np.sqrt(np.maximum(1.0 - prims.cap[:, 3] ** 2, 0.0))
-    uvf = prims.uv.reshape(P, 6)
-    for k in range(3):
-        q[:, 8 + k, :3] = prims.color[:, k]
-        q[:, 11 + k, :3] = prims.normal[:, k]
-    q[:, 8:14, 3] = uvf
-    q[:, 14, :3] = prims.tangent[:, 0]
-    q[:, 15, :3] = prims.tangent[:, 1]
-    return q.astype(np.float32)
+    q[:, 8:11, :3] = prims.color
+    q[:, 11:14, :3] = prims.normal
+    q[:, 8:14, 3] = prims.uv.reshape(P, 6)
+    q[:, 14:16, :3] = prims.tangent
+    return q
 
 
 def pack_materials(materials) -> tuple[np.ndarray, np.ndarray]:
@@ -112,12 +106,13 @@ class Rasterizer:
     tile : int
         Fine tile size in pixels (8 or 16; a workgroup has ``tile * tile`` invocations).
     coarse : int
-        Fine tiles per coarse tile along each axis.
+        Refinement factor between the three binning levels along each axis: fine tiles of ``tile``
+        pixels, mid tiles of ``tile * coarse``, coarse tiles of ``tile * coarse**2`` (binned in numpy).
     delta_kind : {"eq3a", "grad"}
         Definition of gpstep's delta texture.
     """
 
-    def __init__(self, ctx, dirs, valid, tile: int = 16, *, coarse: int = 8, delta_kind: str = "eq3a"):
+    def __init__(self, ctx, dirs, valid, tile: int = 16, *, coarse: int = 4, delta_kind: str = "eq3a"):
         dirs = np.asarray(dirs, dtype=np.float64)
         valid = np.asarray(valid, dtype=bool)
         if dirs.ndim != 3 or dirs.shape[2] != 3 or valid.shape != dirs.shape[:2]:
@@ -143,14 +138,22 @@ class Rasterizer:
         ctx.memory_barrier()
         prep.release()
         dgx, dgy = map_derivatives(dirs, valid)
-        fine = tile_cones(dirs, valid, tile, dgx, dgy)
-        crs = tile_cones(dirs, valid, tile * coarse, dgx, dgy)
-        self.tiles_y, self.tiles_x = fine.shape[:2]
-        self.coarse_y, self.coarse_x = crs.shape[:2]
-        self.tile_buf = ctx.buffer(fine.astype(np.float32).tobytes())
-        self.coarse_buf = ctx.buffer(crs.astype(np.float32).tobytes())
-        self.n_coarse = self.coarse_x * self.coarse_y
-        self.counts_buf = ctx.buffer(reserve=4 * self.n_coarse)
+        self.pixel_angle = float(np.sqrt(np.maximum((dgx ** 2).sum(-1), (dgy ** 2).sum(-1))).max())
+        # three levels: fine tiles (tile px), mid tiles (tile * coarse px), coarse tiles (tile * coarse^2 px)
+        self.levels = []
+        for k in range(3):
+            cones = tile_cones(dirs, valid, tile * coarse ** k, dgx, dgy)
+            self.levels.append({"ny": cones.shape[0], "nx": cones.shape[1], "n": cones.shape[0] * cones.shape[1],
+                                "cones": cones.reshape(-1, 2, 4),
+                                "buf": ctx.buffer(cones.astype(np.float32).tobytes())})
+        self.tiles_y, self.tiles_x = self.levels[0]["ny"], self.levels[0]["nx"]
+        self.n_tiles = self.levels[0]["n"]
+        self.coarse_cones = self.levels[2]["cones"]
+        for k in (0, 1):  # parent (coarser level) of every tile
+            lv, up = self.levels[k], self.levels[k + 1]
+            ty, tx = np.divmod(np.arange(lv["n"]), lv["nx"])
+            lv["parent"] = (ty // coarse) * up["nx"] + tx // coarse
+        self.tile_buf = self.levels[0]["buf"]
         self.out_buf = ctx.buffer(reserve=self.H * self.W * 32)
         self.nrm_buf = ctx.buffer(reserve=self.H * self.W * 16)
         self._bufs: dict = {}
@@ -205,34 +208,63 @@ class Rasterizer:
         rec = pack_primitives(prims)
         mats, texdata = pack_materials(scene.materials)
         lights = pack_lights(scene.lights, eye)
+        tb = time.perf_counter()
+        bins = prim_bins(prims, self.pixel_angle)
+        coff, clist = coarse_lists(self.coarse_cones, prims.cap[:, :3], bins)
+        ccount = np.diff(coff).astype(np.int64)
+        crec = np.stack([coff[:-1], ccount], axis=1).astype(np.int32)
+        # capacities: a tile's list is at most its coarse ancestor's
+        mid, fin = self.levels[1], self.levels[0]
+        cap_m = ccount[mid["parent"]]
+        cap_f = cap_m[fin["parent"]]
+        mrec = np.zeros((mid["n"], 2), np.int32)
+        mrec[1:, 0] = np.cumsum(cap_m)[:-1]
+        frec = np.zeros((fin["n"], 2), np.int32)
+        frec[1:, 0] = np.cumsum(cap_f)[:-1]
         t1 = time.perf_counter()
         prim_buf = self._buffer("prims", rec)
+        pbin_buf = self._buffer("pbin", bins.astype(np.float32))
+        clist_buf = self._buffer("clist", clist)
+        crec_buf = self._buffer("crec", crec)
+        mrec_buf = self._buffer("mrec", mrec)
+        frec_buf = self._buffer("frec", frec)
+        mlist_buf = self._reserve("mlist", 4 * max(int(cap_m.sum()), 1))
+        flist_buf = self._reserve("flist", 4 * max(int(cap_f.sum()), 1))
         mat_buf = self._buffer("mats", mats)
         tex_buf = self._buffer("tex", texdata)
         light_buf = self._buffer("lights", lights)
-        capacity = max(P, 1)
-        lists_buf = self._reserve("lists", 4 * capacity * self.n_coarse)
         t2 = time.perf_counter()
-        for b, buf in ((0, self.map_buf), (1, self.deriv_buf), (2, prim_buf), (3, self.tile_buf),
-                       (4, self.coarse_buf), (5, lists_buf), (6, self.counts_buf), (7, self.out_buf),
+        for b, buf in ((0, self.map_buf), (1, self.deriv_buf), (2, prim_buf), (4, pbin_buf), (7, self.out_buf),
                        (8, self.nrm_buf), (9, tex_buf), (10, mat_buf), (11, light_buf)):
             buf.bind_to_storage_buffer(b)
         defines = {"STEP": STEP_CODES[step], "RAMP": RAMP_CODES[ramp], "MITER": int(bool(miter)),
-                   "HSR": HSR_CODES[hsr], "TILE": self.tile, "CT": self.coarse, "NT": self.tile * self.tile}
-        binp = self._program("raster/bin_coarse.comp", {})
+                   "HSR": HSR_CODES[hsr], "TILE": self.tile}
+        kinds = set(np.unique(prims.kind).tolist())
+        fl = int(np.bitwise_or.reduce(prims.flags)) if P else 0
+        defines.update({"HAS_TRI": int(TRI in kinds), "HAS_LINE": int(LINE in kinds),
+                        "HAS_PARTICLE": int(PARTICLE in kinds), "NEED_TEX": int(bool(fl & FLAG_TEXTURE)),
+                        "NEED_NORMAL": int(bool(fl & FLAG_NORMAL)), "NEED_BUMP": int(bool(fl & FLAG_BUMP))})
+        binp = self._program("raster/bin_refine.comp", {})
+        for child, parent, plist, prec, clst, crc in ((mid, self.levels[2], clist_buf, crec_buf, mlist_buf, mrec_buf),
+                                                      (fin, mid, mlist_buf, mrec_buf, flist_buf, frec_buf)):
+            child["buf"].bind_to_storage_buffer(3)
+            plist.bind_to_storage_buffer(5)
+            prec.bind_to_storage_buffer(6)
+            clst.bind_to_storage_buffer(12)
+            crc.bind_to_storage_buffer(13)
+            _set(binp, "n_child", child["n"])
+            _set(binp, "child_x", child["nx"])
+            _set(binp, "parent_x", parent["nx"])
+            _set(binp, "factor", self.coarse)
+            binp.run(-(-child["n"] // 64))
+            ctx.memory_barrier()
         rast = self._program("raster/raster.comp", defines)
-        _set(binp, "n_prims", P)
-        _set(binp, "capacity", capacity)
-        binp.run(self.n_coarse)
-        ctx.memory_barrier()
         _set(rast, "size", (self.W, self.H))
         _set(rast, "tiles_x", self.tiles_x)
-        _set(rast, "coarse_x", self.coarse_x)
-        _set(rast, "capacity", capacity)
         rast.run(self.tiles_x, self.tiles_y)
         ctx.memory_barrier()
         if any(m.shading == "phong" for m in scene.materials):
-            shp = self._program("shading/shade.comp", {})
+            shp = self._program("shading/shade.comp", {k: defines[k] for k in ("HAS_TRI", "HAS_LINE", "HAS_PARTICLE", "NEED_TEX", "NEED_NORMAL", "NEED_BUMP")})
             _set(shp, "n_pixels", self.W * self.H)
             _set(shp, "n_lights", len(scene.lights))
             _set(shp, "ambient", tuple(float(a) for a in scene.ambient))
@@ -241,6 +273,8 @@ class Rasterizer:
         ctx.finish()
         t3 = time.perf_counter()
         timings = {"setup": 1e3 * (t1 - t0), "upload": 1e3 * (t2 - t1), "gpu": 1e3 * (t3 - t2)}
+        timings["setup_only"] = 1e3 * (tb - t0)
+        timings["coarse_binning"] = 1e3 * (t1 - tb)
         if not readback:
             timings["readback"] = 0.0
             return RasterResult(np.zeros((0, 0, 3)), np.zeros((0, 0)), np.zeros((0, 0)), prims=prims,
@@ -257,8 +291,8 @@ class Rasterizer:
                             timings_ms=timings)
 
     def release(self) -> None:
-        for b in [self.map_buf, self.deriv_buf, self.tile_buf, self.coarse_buf, self.counts_buf, self.out_buf,
-                  self.nrm_buf, *self._bufs.values()]:
+        for b in [self.map_buf, self.deriv_buf, self.out_buf, self.nrm_buf, *[lv["buf"] for lv in self.levels],
+                  *self._bufs.values()]:
             b.release()
         for p in self._programs.values():
             p.release()

@@ -126,13 +126,16 @@ def setup_triangles(A, B, C, *, cull_back: bool = False) -> tuple[dict, np.ndarr
     keep = (la > 0) & (lb > 0) & (lc > 0) & (np.abs(det_hat) > DET_EPS)
     if cull_back:
         keep &= ~flipped
-    B2 = np.where(flipped[:, None], C, B)
-    C2 = np.where(flipped[:, None], B, C)
-    b2_hat = np.where(flipped[:, None], c_hat, b_hat)
-    c2_hat = np.where(flipped[:, None], b_hat, c_hat)
+    if np.any(flipped):
+        fl = flipped[:, None]
+        B2, C2 = np.where(fl, C, B), np.where(fl, B, C)
+        b2_hat, c2_hat = np.where(fl, c_hat, b_hat), np.where(fl, b_hat, c_hat)
+    else:
+        B2, C2, b2_hat, c2_hat = B, C, b_hat, c_hat
     S, s_hat, ok = miter_cap(a_hat, b2_hat, c2_hat)
     keep &= ok
-    A, B2, C2, a_hat, b2_hat, c2_hat, s_hat, S = (x[keep] for x in (A, B2, C2, a_hat, b2_hat, c2_hat, s_hat, S))
+    if not keep.all():
+        A, B2, C2, s_hat, S = (x[keep] for x in (A, B2, C2, s_hat, S))
     e = np.stack([np.cross(A, B2), np.cross(B2, C2), np.cross(C2, A)], axis=1)
     nrm, elen = _unit(e)
     det = np.einsum("ij,ij->i", A, e[:, 1])
@@ -173,8 +176,10 @@ def build_primitives(scene, eye, *, cull_back: bool = False) -> Primitives:
         if len(mesh.faces) == 0:
             continue
         mat = mats[mesh.material]
-        f = mesh.faces
         rel = mesh.vertices - eye  # float64, before any float32
+        f = mesh.faces
+        cen = (rel[f[:, 0]] + rel[f[:, 1]] + rel[f[:, 2]]) / 3.0
+        f = f[np.argsort(np.einsum("ij,ij->i", cen, cen), kind="stable")]  # front to back
         fields, keep, flipped = setup_triangles(rel[f[:, 0]], rel[f[:, 1]], rel[f[:, 2]], cull_back=cull_back)
         fk = f[keep]
         fk = np.where(flipped[keep][:, None], fk[:, [0, 2, 1]], fk)
@@ -221,7 +226,9 @@ def build_primitives(scene, eye, *, cull_back: bool = False) -> Primitives:
     parts = [p for p in parts if len(p)]
     if not parts:
         return Primitives(**_empty(0))
-    prims = Primitives.concat(parts)
+    prims = parts[0] if len(parts) == 1 else Primitives.concat(parts)
+    if len(parts) == 1 and np.all(prims.key[1:] >= prims.key[:-1]):
+        return prims
     return prims.take(np.argsort(prims.key, kind="stable"))
 
 

@@ -1,0 +1,35 @@
+#version 430
+// Hierarchical binning, one level: one invocation per child tile walks its parent tile's ordered list
+// and keeps the primitives whose cap meets the child tile's cone, order preserved (no atomics, no
+// barriers). Run twice: coarse (numpy) -> mid -> fine tiles.
+#include "raster/binning.glsl"
+#define PRIM_NQ 16
+layout(local_size_x = 64) in;
+layout(std430, binding = 2) readonly buffer Prims { vec4 prim[]; };
+layout(std430, binding = 3) readonly buffer Cones { vec4 cones[]; };       // child tile cones
+layout(std430, binding = 4) readonly buffer PBin { vec4 pbin[]; };
+layout(std430, binding = 5) readonly buffer ParentLists { int plist[]; };
+layout(std430, binding = 6) readonly buffer ParentRec { ivec2 parent[]; };  // (offset, count)
+layout(std430, binding = 12) writeonly buffer ChildLists { int clist[]; };
+layout(std430, binding = 13) buffer ChildRec { ivec2 child[]; };            // (offset preset, count)
+uniform int n_child;
+uniform int child_x;
+uniform int parent_x;
+uniform int factor;
+
+void main() {
+    int f = int(gl_GlobalInvocationID.x);
+    if (f >= n_child) return;
+    int tx = f % child_x, ty = f / child_x;
+    ivec2 pr = parent[(ty / factor) * parent_x + tx / factor];
+    vec4 t0 = cones[2 * f], t1 = cones[2 * f + 1];
+    int off = child[f].x;
+    int n = 0;
+    if (t0.w >= 0.0) {
+        for (int k = pr.x; k < pr.x + pr.y; ++k) {
+            int p = plist[k];
+            if (vs_cone_cap_overlap(t0, t1, prim[p * PRIM_NQ].xyz, pbin[p])) clist[off + n++] = p;
+        }
+    }
+    child[f].y = n;
+}
