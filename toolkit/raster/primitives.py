@@ -76,9 +76,13 @@ class Primitives:
                              for f in dataclasses.fields(Primitives)})
 
 
+def _norm(v):
+    return np.sqrt(np.einsum("...i,...i->...", v, v))
+
+
 def _unit(v):
-    n = np.linalg.norm(v, axis=-1, keepdims=True)
-    return v / np.where(n > 0, n, 1.0), n[..., 0]
+    n = _norm(v)
+    return v / np.where(n > 0, n, 1.0)[..., None], n
 
 
 def _empty(P: int) -> dict:
@@ -140,12 +144,12 @@ def setup_triangles(A, B, C, *, cull_back: bool = False) -> tuple[dict, np.ndarr
     nrm, elen = _unit(e)
     det = np.einsum("ij,ij->i", A, e[:, 1])
     Np = e.sum(axis=1)
-    lnp = np.linalg.norm(Np, axis=-1)
+    lnp = _norm(Np)
     rmin = det / np.where(lnp > 0, lnp, 1.0)
-    rmax = np.max(np.linalg.norm(np.stack([A, B2, C2], 1), axis=-1), axis=1)
-    cap = np.concatenate([s_hat, np.linalg.norm(S, axis=-1)[:, None]], axis=1)
+    rmax = np.maximum(np.maximum(_norm(A), _norm(B2)), _norm(C2))
+    cap = np.concatenate([s_hat, _norm(S)[:, None]], axis=1)
     fields = dict(cap=cap, n=nrm, elen=elen, det=det, rmin=np.minimum(rmin, rmax), rmax=rmax,
-                  pos=np.stack([A, B2, C2], axis=1), key=np.linalg.norm((A + B2 + C2) / 3.0, axis=-1))
+                  pos=np.stack([A, B2, C2], axis=1), key=_norm((A + B2 + C2) / 3.0))
     return fields, keep, flipped
 
 

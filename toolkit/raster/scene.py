@@ -96,6 +96,22 @@ class Mesh:
                 setattr(self, name, arr)
 
 
+def mesh_from_polygons(vertices, polygons, **kw) -> Mesh:
+    """A :class:`Mesh` from convex n-gons (lists of vertex indices, in order), fan-triangulated.
+
+    The fan's inner diagonals are shared edges computed from the same float64 numbers, so their edge
+    values are exactly negated and the masks sum to 1 across them (the n-gon renders as one
+    polygon in the ``sum`` and ``front-to-back`` modes). This replaces the direct n-edge test [F (7)].
+    """
+    faces = []
+    for k, poly in enumerate(polygons):
+        poly = [int(i) for i in poly]
+        if len(poly) < 3:
+            raise InputError(f"polygon {k} has {len(poly)} vertices (at least 3)")
+        faces += [[poly[0], poly[i], poly[i + 1]] for i in range(1, len(poly) - 1)]
+    return Mesh(vertices, np.asarray(faces, dtype=np.int64).reshape(-1, 3), **kw)
+
+
 @dataclasses.dataclass
 class Lines:
     """Line segments ``segments (k, 2, 3)`` world metres, ``colors (k, 3)``, ``width_px`` (pixels)."""
@@ -183,6 +199,7 @@ def load_scene(spec: str) -> Scene:
          "lights": [{"kind": "point", "position": [x,y,z], "color": [r,g,b]}],
          "ambient": [r,g,b],
          "meshes": [{"file": "bunny.ply", "material": 0, "translate": [x,y,z], "scale": 1.0}],
+         "polygons": [{"vertices": [[x,y,z], ...], "polygons": [[0,1,2,3], ...], "material": 0}],
          "lines": [{"segments": [[[x,y,z],[x,y,z]], ...], "width_px": 1.5}],
          "particles": [{"centers": [[x,y,z], ...], "radii": 0.1}]}
     """
@@ -202,7 +219,7 @@ def load_scene(spec: str) -> Scene:
         doc = json.loads(path.read_text(encoding="utf-8"))
     except json.JSONDecodeError as exc:
         raise InputError(f"{path}:{exc.lineno}:{exc.colno}: not valid JSON ({exc.msg})") from exc
-    allowed = {"materials", "lights", "ambient", "meshes", "lines", "particles"}
+    allowed = {"materials", "lights", "ambient", "meshes", "polygons", "lines", "particles"}
     unknown = set(doc) - allowed
     if unknown:
         raise InputError(f"{path}: unknown key(s) {sorted(unknown)} (allowed: {', '.join(sorted(allowed))})")
@@ -219,6 +236,9 @@ def load_scene(spec: str) -> Scene:
                 raise InputError(f"{path}: meshes: unknown key(s) {sorted(m)} "
                                  "(allowed: file, material, translate, scale, velocity)")
             meshes.append(mesh)
+        for pg in doc.get("polygons", []):
+            pg = dict(pg)
+            meshes.append(mesh_from_polygons(pg.pop("vertices"), pg.pop("polygons"), **pg))
         lines = [Lines(**ln) for ln in doc.get("lines", [])]
         parts = [Particles(**p) for p in doc.get("particles", [])]
     except TypeError as exc:
