@@ -51,13 +51,22 @@ VALUES = st.one_of(st.none(), st.booleans(), st.integers(-10**20, 10**20), st.fl
                    st.just(math.inf), st.just("1e3"), st.just([[1, 0], [0, 1]]))
 
 
+_CACHE: dict = {}
+
+
+def _base_data(tmp_path_factory):
+    if "doc" not in _CACHE:
+        src = tmp_path_factory.mktemp("fuzz") / "base.yaml"
+        src.write_text(BASE)
+        _CACHE["doc"] = read_document(src).data
+    return _CACHE["doc"]
+
+
 @FUZZ
 @given(st.data())
 def test_wrong_values_anywhere(tmp_path_factory, data):
     folder = tmp_path_factory.mktemp("fuzz")
-    src = folder / "base.yaml"
-    src.write_text(BASE)
-    doc = read_document(src).data
+    doc = json.loads(json.dumps(_base_data(tmp_path_factory)))
     paths = [p for p in _paths(doc) if p]
     path = data.draw(st.sampled_from(paths))
     value = data.draw(VALUES)
