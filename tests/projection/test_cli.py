@@ -103,3 +103,19 @@ def test_pattern_front_meridian_is_red():
     assert img.shape == (360, 720, 3) and img.dtype == np.float32
     col = img[100:140, 359:361].reshape(-1, 3).mean(0)  # the prime meridian (front), above the equator
     assert col[0] > 0.9 and col[1] < 0.3
+
+
+def test_read_map_round_trip(tmp_path):
+    from toolkit.errors import InputError
+    from toolkit.projection import parse_model, read_map, write_map
+
+    d, ok = perspective_map("dome", (40, 30))
+    write_map(tmp_path / "m.exr", d, ok, "dome")
+    d2, ok2 = read_map(tmp_path / "m.exr")
+    assert np.array_equal(ok, ok2) and np.abs(d2 - d).max() < 1e-7
+    with pytest.raises(InputError, match=".exr"):
+        write_map(tmp_path / "m.png", d, ok)
+    write_image(tmp_path / "rgb.exr", np.zeros((4, 4, 3)))
+    with pytest.raises(InputError, match="missing: A"):
+        read_map(tmp_path / "rgb.exr")
+    assert parse_model("fisheye:fov_type=horizontal-4x3").params["fov_type"] == "horizontal4x3"

@@ -22,19 +22,6 @@ def parse_size(text: str, what: str = "--size") -> tuple[int, int]:
     return w, h
 
 
-def write_map(path, dirs, valid, spec: str) -> None:
-    """EXR: float32 R, G, B = direction x, y, z (OpenCV camera frame), A = validity."""
-    import numpy as np
-
-    from toolkit.io import write_exr
-
-    if Path(path).suffix.lower() != ".exr":
-        raise InputError(f"-o {path}: a perspective map is written as .exr")
-    d = np.asarray(dirs, dtype=np.float32)
-    write_exr(path, {"R": d[..., 0], "G": d[..., 1], "B": d[..., 2], "A": valid.astype(np.float32)},
-              attributes={"vstk.model": spec, "vstk.frame": "opencv camera: +X right, +Y down, +Z forward"})
-
-
 def preview_picture(dirs, valid):
     """The colour picture ``(v + 1) / 2`` of [F] eq. (27); invalid pixels black."""
     import numpy as np
@@ -53,6 +40,7 @@ def register(app: typer.Typer) -> None:
     ) -> None:
         """Write the perspective map of a model: the unit view direction of every pixel."""
         from toolkit.projection import parse_model, perspective_map
+        from toolkit.projection.maps import write_map
 
         m = parse_model(model)
         wh = parse_size(size)

@@ -10,12 +10,12 @@ Public API::
 """
 
 from toolkit.projection.base import AOV_TYPES, PerspectiveModel, aov_scale, pixel_centres
-from toolkit.projection.maps import perspective_map
+from toolkit.projection.maps import perspective_map, read_map, write_map
 from toolkit.projection.spec import model_names, parse_model
 from toolkit.projection import models as _models  # noqa: F401  (register the models)
 
 __all__ = ["AOV_TYPES", "PerspectiveModel", "aov_scale", "pixel_centres", "perspective_map",
-           "parse_model", "model_names", "gl_perspective_map"]
+           "parse_model", "model_names", "gl_perspective_map", "read_map", "write_map"]
 
 
 def gl_perspective_map(ctx, model_or_spec, size):

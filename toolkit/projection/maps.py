@@ -7,7 +7,7 @@ import numpy as np
 from toolkit.projection.base import _size, pixel_centres
 from toolkit.projection.spec import parse_model
 
-__all__ = ["perspective_map", "CHUNK_PIXELS"]
+__all__ = ["perspective_map", "write_map", "read_map", "CHUNK_PIXELS"]
 
 #: pixels per chunk (bounds the temporaries at a few hundred MB whatever the map size)
 CHUNK_PIXELS = 1 << 20
@@ -47,3 +47,51 @@ def perspective_map(model_or_spec, size, *, dtype=np.float64):
         dirs[r0:r1] = d
         valid[r0:r1] = ok
     return dirs, valid
+
+
+def write_map(path, dirs, valid, spec: str = "") -> None:
+    """Write a perspective map as EXR: float32 R, G, B = direction x, y, z, A = validity (0/1 or coverage).
+
+    Parameters
+    ----------
+    path : path-like
+        ``.exr`` file (written atomically).
+    dirs : (H, W, 3) float
+    valid : (H, W) bool or float coverage in [0, 1]
+    spec : str
+        The model spec, stored in the header attribute ``vstk.model``.
+    """
+    from pathlib import Path
+
+    from toolkit.errors import InputError
+    from toolkit.io import write_exr
+
+    if Path(path).suffix.lower() != ".exr":
+        raise InputError(f"{path}: a perspective map is written as .exr")
+    d = np.asarray(dirs, dtype=np.float32)
+    a = np.asarray(valid, dtype=np.float32)
+    d = np.where((a > 0)[..., None] & np.isfinite(d), d, np.float32(0))
+    write_exr(path, {"R": d[..., 0], "G": d[..., 1], "B": d[..., 2], "A": a},
+              attributes={"vstk.model": spec, "vstk.frame": "opencv camera: +X right, +Y down, +Z forward"})
+
+
+def read_map(path):
+    """Read a perspective map EXR written by :func:`write_map` (or any R, G, B, A EXR).
+
+    Returns
+    -------
+    dirs : (H, W, 3) float32
+        0 where invalid.
+    valid : (H, W) bool
+        ``A > 0.5``.
+    """
+    from toolkit.errors import InputError
+    from toolkit.io import read_exr
+
+    ch = read_exr(path)
+    missing = [c for c in "RGBA" if c not in ch]
+    if missing:
+        raise InputError(f"{path}: a perspective map needs channels R, G, B, A (missing: {', '.join(missing)})")
+    valid = ch["A"] > 0.5
+    dirs = np.stack([ch["R"], ch["G"], ch["B"]], axis=-1)
+    return np.where(valid[..., None], dirs, np.float32(0)), valid

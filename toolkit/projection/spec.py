@@ -18,6 +18,9 @@ ALIASES = {"equidistant": "fisheye", "equirectangular": "equirect", "pinhole": "
            "domemaster": "dome", "cube": "cubemap", "c6x1": "cubemap"}
 
 
+_CHOICE_ALIASES = {"horizontal-4x3": "horizontal4x3", "horizontal-4×3": "horizontal4x3", "4x3": "horizontal4x3"}
+
+
 def register_model(cls):
     """Class decorator / function: add ``cls`` (with ``name`` and ``PARAMS``) to :data:`MODELS`."""
     MODELS[cls.name] = cls
@@ -52,6 +55,7 @@ def _parse_value(model: str, key: str, raw: str, kind):
     if what == "str":
         return raw
     if what == "choice":
+        raw = _CHOICE_ALIASES.get(raw, raw)
         if raw not in extra:
             raise InputError(f"{model}: {key}={raw!r} unknown (allowed: {', '.join(extra)})")
         return raw
