@@ -51,7 +51,9 @@ def test_schema_stdout_and_file(run_cli, tmp_path):
     assert schema["additionalProperties"] is False
     assert {"surfaces", "projectors", "mirrors", "viewer", "effects"} <= set(schema["properties"])
     dome = schema["$defs"]["DomeSurface"]["properties"]["radius_m"]
-    assert dome.get("exclusiveMinimum") == 0
+    assert dome.get("exclusiveMinimum") == 0 and dome["description"] == "metres"
+    assert "-Y" in schema["$defs"]["DomeSurface"]["properties"]["tilt_deg"]["description"]
+    assert "OpenCV" in schema["$defs"]["Pose"]["properties"]["world_from_projector"]["description"]
     target = tmp_path / "sub" / "venue.schema.json"
     code, out, _ = run_cli("schema", "-o", target)
     assert code == 0 and str(target) in out
