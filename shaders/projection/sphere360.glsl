@@ -44,8 +44,9 @@ vec3 vstk_panorama_project(vec3 v, vec4 p[4]) {
 }
 
 vec3 vstk_equirect_project(vec3 v, vec4 p[4]) {
-    float lam = vstk_atan2(v.x, v.z);
-    float phi = vstk_atan2(length(v.xz), -v.y);
+    float rho = length(v.xz);
+    float lam = rho > 1e-7 ? vstk_atan2(v.x, v.z) : 0.0;  // the poles: any longitude, take 0
+    float phi = vstk_atan2(rho, -v.y);
     return vstk_inside(vec2(lam / p[0].x + 0.5, (phi - 0.5 * VSTK_PI) / p[0].y + 0.5), true);
 }
 

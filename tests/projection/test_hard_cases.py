@@ -132,6 +132,10 @@ def test_equirect_poles_and_seam():
     # seam: first and last columns are one pixel apart on the sphere
     gap = np.arccos(np.clip(np.sum(d[:, 0] * d[:, -1], -1), -1, 1))
     assert gap.max() <= 2 * np.pi / 64 + 1e-12
+    # signed zeros at the pole of a partial panorama: atan2(-0, -0) = -pi must not leave the picture
+    part = parse_model("equirect:hfov=181")
+    st_p, ok_p = part.project(np.array([[-0.0, -1.0, -0.0], [1e-13, 1.0, -1e-13]]), (64, 32))
+    assert ok_p.all() and np.allclose(st_p[:, 0], 0.5)
     # pole rows stay unit length and round trip
     back, okb = m.project(d[[0, -1]], (64, 32))
     assert okb.all() and np.abs(back - pixel_centres((64, 32))[[0, -1]]).max() < ROUND_TRIP_F64

@@ -99,8 +99,10 @@ class Equirectangular(PerspectiveModel):
 
     def project(self, dirs, size):
         v, ok = _prep_dirs(dirs)
-        lam = np.arctan2(v[..., 0], v[..., 2])  # 0 at the poles (atan2(0, 0) = 0)
-        phi = np.arctan2(np.hypot(v[..., 0], v[..., 2]), -v[..., 1])
+        rho = np.hypot(v[..., 0], v[..., 2])
+        # at the poles every longitude is the same direction: take 0 (atan2(-0, -0) would be -pi)
+        lam = np.where(rho > 1e-12, np.arctan2(v[..., 0], v[..., 2]), 0.0)
+        phi = np.arctan2(rho, -v[..., 1])
         st = np.stack([lam / self.hf + 0.5, (phi - np.pi / 2) / self.vf + 0.5], axis=-1)
         return _inside(st, ok)
 
