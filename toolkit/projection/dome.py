@@ -51,7 +51,7 @@ class FullDome(ViewModel):
 
     def _unproject_f(self, g):
         r = np.hypot(g[..., 0], g[..., 1])
-        ok = r <= 1.0
+        ok = r <= 1.0 + 1e-12  # the rim, up to rounding
         theta = r * self.theta_max
         small = r < 1e-12
         s_over = np.where(small, self.theta_max, np.sin(theta) / np.where(small, 1.0, r))
