@@ -36,9 +36,10 @@ void main() {
 #if HSR == 0
         float best_in_r = 3.0e38, best_any_r = 3.0e38;
         int best_in = -1, best_any = -1;
+        vec3 best_in_b = vec3(0.0), best_any_b = vec3(0.0);
 #else
         float mb = 0.0, racc = 0.0, best_w = 0.0;
-        vec3 cacc = vec3(0.0), nacc = vec3(0.0);
+        vec3 cacc = vec3(0.0), nacc = vec3(0.0), best_b = vec3(0.0);
         int best = -1;
 #endif
         for (int k = fl.x; k < fl.x + fl.y; ++k) {
@@ -50,8 +51,8 @@ void main() {
             if (m <= 0.0) continue;
 #if HSR == 0
             msum += m;
-            if (ins && r < best_in_r) { best_in_r = r; best_in = q; }
-            if (r < best_any_r) { best_any_r = r; best_any = q; }
+            if (ins && r < best_in_r) { best_in_r = r; best_in = q; best_in_b = bary; }
+            if (r < best_any_r) { best_any_r = r; best_any = q; best_any_b = bary; }
 #else
 #if HSR == 1
             float w = min(m, 1.0 - mb);
@@ -65,19 +66,19 @@ void main() {
             cacc += w * c;
             nacc += w * n;
             racc += w * r;
-            if (w > best_w) { best_w = w; best = q; }
+            if (w > best_w) { best_w = w; best = q; best_b = bary; }
 #if HSR == 1
             if (mb >= 1.0) break;
 #endif
 #endif
         }
 #if HSR == 0
-        int win = best_in >= 0 ? best_in : best_any;
+        bool have_in = best_in >= 0;
+        int win = have_in ? best_in : best_any;
         if (win >= 0) {
-            bool ins;
-            float r;
-            vec3 bary, c, n;
-            vs_fragment(win, G, d0.xyz, d1.xyz, d0.w, ins, r, bary);
+            float r = have_in ? best_in_r : best_any_r;
+            vec3 bary = have_in ? best_in_b : best_any_b;
+            vec3 c, n;
             vs_fragment_attrs(win, G, r, bary, c, n);
             float cov = min(1.0, msum);
             o0 = vec4(c * cov, cov);
@@ -86,17 +87,15 @@ void main() {
         }
 #else
         if (best >= 0) {
-            bool ins;
-            float r;
-            vec3 bary;
-            vs_fragment(best, G, d0.xyz, d1.xyz, d0.w, ins, r, bary);
             o0 = vec4(cacc, mb);
-            o1 = vec4(mb > 0.0 ? racc / mb : 0.0, float(best), bary.x, bary.y);
+            o1 = vec4(mb > 0.0 ? racc / mb : 0.0, float(best), best_b.x, best_b.y);
             o2 = vec4(nacc, 0.0);
         }
 #endif
     }
     outbuf[2 * pix] = o0;
     outbuf[2 * pix + 1] = o1;
+#if NEED_NORMAL
     outnrm[pix] = o2;
+#endif
 }
