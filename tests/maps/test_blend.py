@@ -85,3 +85,41 @@ def test_unlit_pixels_are_black_and_counters_count_blend():
 def test_smoothstep_is_clamped(x):
     y = float(smoothstep(np.array(x)))
     assert 0.0 <= y <= 1.0 and (y == 0.0 if x <= 0 else True) and (y == 1.0 if x >= 1 else True)
+
+
+def test_room_mapping_overlap_matches_an_independent_projection(small_venue):
+    """Where the blend says another projector lights a point, projecting it into that projector agrees."""
+    from toolkit.bake.passes import bake_projector
+    from toolkit.bake.rays import _distortion
+    from toolkit.bake.scene import build_trace_scene
+
+    venue, _ = small_venue("room-mapping", size=(240, 135))
+    scene = build_trace_scene(venue)
+    bakes = [bake_projector(venue, p, scene=scene) for p in venue.projectors]
+    _, _, overlap = blend_weights(bakes)
+
+    def lit_by(j, pts):
+        p, b = venue.projectors[j], bakes[j]
+        m = p.world_from_projector()
+        cam = (pts - m[:3, 3]) @ m[:3, :3]
+        k = p.lens.camera_matrix(tuple(p.resolution))
+        z = cam[:, 2]
+        xy = cam[:, :2] / np.where(z > 0, z, 1.0)[:, None]
+        dist = _distortion(p.lens)
+        xy = dist.distort(xy) if dist is not None else xy
+        u, v = xy[:, 0] * k[0, 0] + k[0, 2], xy[:, 1] * k[1, 1] + k[1, 2]
+        w, h = p.resolution
+        inside = (z > 0) & (u >= 0) & (u < w) & (v >= 0) & (v < h)
+        c, r = np.clip(u.astype(int), 0, w - 1), np.clip(v.astype(int), 0, h - 1)
+        return inside & b.hit[r, c] & (np.linalg.norm(b.world_position[r, c] - pts, axis=1) < 0.05)
+
+    for i, b in enumerate(bakes):
+        pts = b.world_position[b.hit]
+        ref = np.zeros(len(pts), dtype=bool)
+        for j in range(len(bakes)):
+            if j != i:
+                ref |= lit_by(j, pts)
+        got = overlap[i][b.hit]
+        assert ref.mean() > 0.3 if i != 1 else ref.mean() > 0.5
+        # they differ only in the one-pixel band along the other picture's border (nearest-pixel reference)
+        assert np.mean(got != ref) < 0.02, (venue.projectors[i].name, got.mean(), ref.mean())

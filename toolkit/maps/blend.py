@@ -54,6 +54,7 @@ class CoverageLocator:
     world_position: np.ndarray  # (H, W, 3)
     hit: np.ndarray             # (H, W)
     surface_id: np.ndarray      # (H, W)
+    normals: np.ndarray | None = None  # (H, W, 3) lit-side normals, optional
 
     def __post_init__(self):
         from scipy.spatial import cKDTree
@@ -62,42 +63,71 @@ class CoverageLocator:
         self.h, self.w = self.hit.shape
         self.rows, self.cols = np.nonzero(self.hit)
         self.tree = cKDTree(wp[self.hit]) if self.rows.size else None
-        # central-difference Jacobian d S / d (u, v) where both neighbours are lit, else one-sided
+        # Jacobian d S / d (u, v): central differences where both neighbours are lit and agree,
+        # else the shorter one-sided difference (the other side crosses a depth discontinuity);
+        # a pixel with no usable neighbour along an axis gets 0 there
         self.du = self._diff(wp, axis=1)
         self.dv = self._diff(wp, axis=0)
         foot = np.maximum(np.linalg.norm(self.du, axis=-1), np.linalg.norm(self.dv, axis=-1))
         self.footprint = foot
+        self.max_footprint = float(foot[self.hit].max()) if self.rows.size else 0.0
 
     def _diff(self, wp, axis):
-        hit = self.hit
+        hit, sid = self.hit, self.surface_id
         fwd = np.zeros_like(wp)
         bwd = np.zeros_like(wp)
         okf = np.zeros(hit.shape, dtype=bool)
         okb = np.zeros(hit.shape, dtype=bool)
         a = tuple(slice(None, -1) if k == axis else slice(None) for k in range(2))
         b = tuple(slice(1, None) if k == axis else slice(None) for k in range(2))
+        same = hit[a] & hit[b] & (sid[a] == sid[b])
         fwd[a] = wp[b] - wp[a]
-        okf[a] = hit[a] & hit[b]
+        okf[a] = same
         bwd[b] = wp[b] - wp[a]
-        okb[b] = hit[a] & hit[b]
-        both = okf & okb
-        out = np.where(both[..., None], 0.5 * (fwd + bwd), np.where(okf[..., None], fwd, np.where(okb[..., None], bwd, 0.0)))
-        return out
+        okb[b] = same
+        nf = np.where(okf, np.linalg.norm(fwd, axis=-1), np.inf)
+        nb = np.where(okb, np.linalg.norm(bwd, axis=-1), np.inf)
+        if self.normals is not None:
+            # a step to a neighbour must run along the surface (within 30 degrees of the tangent
+            # plane); a jump in depth on the same mesh (a pillar in front of a wall) must not count
+            n = np.asarray(self.normals, dtype=np.float64)
+            okf &= np.abs(np.einsum("...i,...i->...", fwd, n)) <= 0.5 * nf
+            okb &= np.abs(np.einsum("...i,...i->...", bwd, n)) <= 0.5 * nb
+            nf = np.where(okf, nf, np.inf)
+            nb = np.where(okb, nb, np.inf)
+        # both sides within a factor 2 of each other: a smooth surface, use the central difference
+        central = okf & okb & (nf <= 2.0 * nb) & (nb <= 2.0 * nf)
+        use_f = ~central & okf & (nf <= nb)
+        use_b = ~central & okb & ~use_f
+        out = np.where(central[..., None], 0.5 * (fwd + bwd), 0.0)
+        out = np.where(use_f[..., None], fwd, out)
+        return np.where(use_b[..., None], bwd, out)
 
-    def locate(self, points: np.ndarray, surface_id: np.ndarray | None = None):
-        """Continuous pixel coords ``(u, v)`` of ``points`` (n, 3) in this picture and a found mask."""
+    def locate(self, points: np.ndarray, surface_id: np.ndarray | None = None, normals: np.ndarray | None = None):
+        """Continuous pixel coords ``(u, v)`` of ``points`` (n, 3) in this picture and a found mask.
+
+        A point is found when a lit sample lies within 1.5 footprints, on the same surface, with a
+        normal within ~25 degrees (when both have normals: a grazing pixel near a corner must not
+        claim the other wall), and the sub-pixel fit leaves less than half a footprint.
+        """
         n = points.shape[0]
         u = np.zeros(n)
         v = np.zeros(n)
         found = np.zeros(n, dtype=bool)
         if self.tree is None or n == 0:
             return u, v, found
-        dist, k = self.tree.query(points)
+        # a bounded search: far points (not lit by this projector) end quickly with k = n
+        bound = 1.5 * self.max_footprint if self.max_footprint > 0 else np.inf
+        dist, k = self.tree.query(points, distance_upper_bound=bound, workers=-1)
+        near = np.isfinite(dist) & (k < self.rows.size)
+        k = np.where(near, k, 0)
         r, c = self.rows[k], self.cols[k]
         foot = self.footprint[r, c]
-        ok = (foot > 0) & (dist <= 1.5 * foot)
+        ok = near & (foot > 0) & (dist <= 1.5 * foot)
         if surface_id is not None:
             ok &= self.surface_id[r, c] == surface_id
+        if normals is not None and self.normals is not None:
+            ok &= np.einsum("ij,ij->i", self.normals[r, c], normals) > 0.9
         # one Gauss-Newton step on S(q) + J (du, dv) = X
         ju, jv = self.du[r, c], self.dv[r, c]
         rel = points - self.world_position[r, c]
@@ -111,6 +141,8 @@ class CoverageLocator:
         sdet = np.where(good, det, 1.0)
         dx = np.where(good, (a22 * b1 - a12 * b2) / sdet, 0.0)
         dy = np.where(good, (a11 * b2 - a12 * b1) / sdet, 0.0)
+        resid = rel - dx[:, None] * ju - dy[:, None] * jv
+        ok &= np.linalg.norm(resid, axis=-1) <= 0.5 * np.maximum(foot, 1e-12)
         dx = np.clip(dx, -1.0, 1.0)
         dy = np.clip(dy, -1.0, 1.0)
         u = c + 0.5 + dx
@@ -180,18 +212,20 @@ def blend_weights(bakes, *, falloff: float = 0.1, gamma: float = 2.2):
     """
     COUNTERS["blend"] += 1
     edges = [EdgeFunction(b.hit, falloff) for b in bakes]
-    locators = [CoverageLocator(b.world_position, b.hit, b.surface_id) for b in bakes]
+    locators = [CoverageLocator(b.world_position, b.hit, b.surface_id, getattr(b, "surface_normal", None))
+                for b in bakes]
     weights, signal, overlap = [], [], []
     for i, b in enumerate(bakes):
         pts = b.world_position[b.hit]
         sid = b.surface_id[b.hit]
+        nrm = b.surface_normal[b.hit] if getattr(b, "surface_normal", None) is not None else None
         own = edges[i].at_pixels()[b.hit]
         total = own.copy()
         ov = np.zeros(pts.shape[0], dtype=bool)
         for j, loc in enumerate(locators):
             if j == i:
                 continue
-            u, v, found = loc.locate(pts, sid)
+            u, v, found = loc.locate(pts, sid, nrm)
             ej = np.where(found, edges[j](u, v), 0.0)
             total += ej
             ov |= ej > 0
@@ -205,8 +239,8 @@ def blend_weights(bakes, *, falloff: float = 0.1, gamma: float = 2.2):
     return weights, signal, overlap
 
 
-def sample_weight(weights: np.ndarray, bake, points: np.ndarray, surface_id=None):
+def sample_weight(weights: np.ndarray, bake, points: np.ndarray, surface_id=None, normals=None):
     """Weight of a projector at surface points (bilinear in its weight map); 0 where it does not light them."""
-    loc = CoverageLocator(bake.world_position, bake.hit, bake.surface_id)
-    u, v, found = loc.locate(points, surface_id)
+    loc = CoverageLocator(bake.world_position, bake.hit, bake.surface_id, getattr(bake, "surface_normal", None))
+    u, v, found = loc.locate(points, surface_id, normals)
     return np.where(found, _bilinear(weights, u, v), 0.0), found
