@@ -20,12 +20,12 @@ vec4 vstk_vr_unproject(dvec2 st_d, vec4 p[4]) {
     vec2 st = vec2(st_d);
     bool right = st.x >= 0.5;
     float centre = 0.5 + (right ? 0.5 : -0.5) * p[0].y;
-    float fx = (st.x - centre) * p[1].z;
-    float fy = 2.0 * st.y - 1.0;
-    float r = length(vec2(fx, fy));
-    float r2 = r * r;
-    float g = (1.0 + p[0].z * r2 + p[0].w * r2 * r2) / p[1].x;
-    return vstk_finish(vec3(fx * g, fy * g, p[0].x), r <= p[1].y);
+    double fxd = (st_d.x - double(centre)) * double(p[1].z);
+    double fyd = 2.0lf * st_d.y - 1.0lf;
+    double r2 = fxd * fxd + fyd * fyd;
+    // in double: 1 + k1 r^2 + k2 r^4 cancels near the fold of the radial law
+    float g = float((1.0lf + double(p[0].z) * r2 + double(p[0].w) * r2 * r2) / double(p[1].x));
+    return vstk_finish(vec3(float(fxd) * g, float(fyd) * g, p[0].x), sqrt(r2) <= double(p[1].y));
 }
 
 // direction -> picture (twin: NScreen.project); v unit
@@ -51,12 +51,22 @@ vec3 vstk_vr_project(vec3 v, vec4 p[4]) {
     vec2 g = v.xy / v.z * p[0].x;
     float rd = length(g);
     if (rd > p[2].x) return vec3(0.0);
-    float r = rd;
-    for (int it = 0; it < 30; ++it) {
+    // safeguarded Newton on the monotone radial law: keep the bracket [lo, hi]
+    float lo = 0.0, hi = min(rmax, 1e6);
+    for (int it = 0; it < 60 && rmax > 1e29; ++it) {  // no fold: grow hi until it brackets
+        float h2 = hi * hi;
+        if (hi * (1.0 + k1 * h2 + k2 * h2 * h2) / norm >= rd) break;
+        hi *= 2.0;
+    }
+    float r = min(rd, hi);
+    for (int it = 0; it < 40; ++it) {
         float r2 = r * r;
         float f = r * (1.0 + k1 * r2 + k2 * r2 * r2) / norm - rd;
+        if (f <= 0.0) lo = r;
+        if (f >= 0.0) hi = r;
         float d = (1.0 + 3.0 * k1 * r2 + 5.0 * k2 * r2 * r2) / norm;
-        r = clamp(r - f / d, 0.0, rmax);
+        float nr = r - f / d;
+        r = (nr > lo && nr < hi && d > 0.0) ? nr : 0.5 * (lo + hi);
     }
     float ratio = rd > 0.0 ? r / rd : norm;
     bool right = p[1].w > 0.5;

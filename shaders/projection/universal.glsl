@@ -22,7 +22,8 @@ float vstk_theta_of_r(float r, float k, float h, float ck, out bool ok) {
     return min(theta, VSTK_PI);
 }
 
-// p[0] = (aov_scale.x, aov_scale.y, k, h), p[1] = (l, m, dtheta/dR at 0, tan(k h) if k > 0 else sin(k h))
+// p[0] = (aov_scale.x, aov_scale.y, k, h), p[1] = (l, m, dtheta/dR at 0, ck = tan(k h) if k > 0 else sin(k h)),
+// k < 0: p[2] = (A hi, A lo, B hi, B lo) with A = (ck sx)^2, B = l (ck sy)^2 (the asin argument squared)
 vec4 vstk_universal_unproject(dvec2 st_d, vec4 p[4]) {
     vec2 st = vec2(st_d);
     dvec2 fd = (2.0lf * st_d - 1.0lf) * dvec2(p[0].xy);
@@ -33,11 +34,11 @@ vec4 vstk_universal_unproject(dvec2 st_d, vec4 p[4]) {
     bool ok = true;
     float theta;
     if (k <= -VSTK_SERIES_K) {
-        // asin(x) near x = 1 (the image circle): x and 1 - x^2 in double
-        double x = double(p[1].w) * rd;
-        ok = abs(x) <= 1.0lf + 2.0e-7lf;
-        x = clamp(x, -1.0lf, 1.0lf);
-        theta = vstk_atan2(float(x), float(sqrt(max((1.0lf - x) * (1.0lf + x), 0.0lf)))) / k;
+        // asin(x) near |x| = 1 (the image circle): x^2 = A u^2 + B w^2 in double, A and B as hi + lo
+        dvec2 uw = 2.0lf * st_d - 1.0lf;
+        double x2 = (double(p[2].x) + double(p[2].y)) * uw.x * uw.x + (double(p[2].z) + double(p[2].w)) * uw.y * uw.y;
+        ok = x2 <= 1.0lf + 4.0e-7lf;
+        theta = vstk_atan2(float(sqrt(x2)), float(sqrt(max(1.0lf - x2, 0.0lf)))) / -k;
     } else {
         theta = vstk_theta_of_r(r, k, h, p[1].w, ok);
     }

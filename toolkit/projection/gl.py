@@ -25,8 +25,15 @@ CHUNK_PIXELS = 1 << 22
 _LOCAL = (16, 8)
 
 
-def gl_params(model, size):
-    """``(model_id, (4, 4) float32)``: the uniforms ``u_model`` and ``u_p`` of ``map.comp``."""
+def _hi_lo(x):
+    x = np.asarray(x, dtype=np.float64)
+    hi = x.astype(np.float32).astype(np.float64)
+    return hi, x - hi
+
+
+def gl_params(model, size, op="unproject"):
+    """``(model_id, (4, 4) float32)``: the uniforms ``u_model`` and ``u_p`` of ``map.comp`` (``op="unproject"``)
+    or ``project.comp`` (``op="project"``; the same except for ``oblique`` and ``offaxis``)."""
     model = parse_model(model)
     p = np.zeros((4, 4), dtype=np.float64)
     name = model.name
@@ -54,6 +61,13 @@ def gl_params(model, size):
         p[0] = [*aov_scale(model.fov_type(), size), model.k, model.h]
         ck = np.tan(model.k * model.h) if model.k > 0 else np.sin(model.k * model.h)
         p[1] = [model.l, model.m, model.t0, ck]
+        if model.k < 0:
+            # asin argument squared = A u^2 + B w^2 with u, w = 2 st - 1: A, B as float hi + lo, because
+            # near the image circle asin amplifies their float32 rounding past the budget
+            sx, sy = aov_scale(model.fov_type(), size)
+            for j, val in enumerate(((ck * sx) ** 2, model.l * (ck * sy) ** 2)):
+                hi_ = np.float64(np.float32(val))
+                p[2, 2 * j:2 * j + 2] = [hi_, val - hi_]
     elif name == "panorama":
         p[0] = [model.omega, model._h(size), 0, 0]
     elif name == "dome":
@@ -76,17 +90,46 @@ def gl_params(model, size):
         p[2, 0] = min(model.rd_max, 1e30)
     elif name == "spherelens":
         p[0] = [*aov_scale(model.fov_type(), size), model.c, 0]
+        p[2] = _rim_terms(aov_scale(model.fov_type(), size), model.c)
     elif name == "ellipsoid":
         p[0] = [*aov_scale(model.fov_type(), size), model.c, model.c_over_a]
         p[1, :3] = [model.b_over_a, model.a, model.b]
+        p[2] = _rim_terms(aov_scale(model.fov_type(), size), model.c)
+    elif name == "oblique" and op == "unproject":
+        # P / d = k + (2s-1) A + (2t-1) B, A = sx tan(fov/2) l, B = sy tan(fov/2) m, as float hi + lo:
+        # a plane passing near the eye makes |P| small and amplifies their rounding
+        sx, sy = aov_scale(model.fov_type(), size)
+        t = model.ext / model.d
+        p[0, :3], p[1, :3] = _hi_lo(sx * t * model.l_)
+        p[2, :3], p[3, :3] = _hi_lo(sy * t * model.m_)
     elif name == "oblique":
         p[0] = [*aov_scale(model.fov_type(), size), model.d, model.ext]
         p[1, :3] = model.l_
         p[2, :3] = model.m_
         p[3, :3] = model.n_
-    elif name == "offaxis":
+    elif name == "offaxis" and op == "unproject":
         p[0, :3], p[1, :3], p[2, :3], p[3, :3] = model.tl, model.u, model.v, model.eye
+    elif name == "offaxis":
+        # s = s0 + lam (a.v), t = t0 + lam (b.v), lam = dist / (n.v): the dual basis (a, b) of (u, v)
+        # in the screen plane, computed here in float64 (a skewed wall makes the 2x2 solve ill-conditioned)
+        a = model.gram_inv[0, 0] * model.u + model.gram_inv[0, 1] * model.v
+        b = model.gram_inv[1, 0] * model.u + model.gram_inv[1, 1] * model.v
+        q0 = model.eye - model.tl
+        p[0, :3], p[0, 3] = a, a @ q0
+        p[1, :3], p[1, 3] = b, b @ q0
+        p[2, :3], p[2, 3] = model.normal, model.dist
     return MODEL_IDS[name], p.astype(np.float32)
+
+
+def _rim_terms(scale, c):
+    """``(A hi, A lo, B hi, B lo)`` with ``|u|^2 = A (2s-1)^2 + B (2t-1)^2``: near the rim of a hemispherical
+    lens ``sqrt(1 - |u|^2)`` amplifies the float32 rounding of ``scale * c``, so the shader gets them
+    as float hi + lo pairs and works in double."""
+    out = []
+    for val in ((scale[0] * c) ** 2, (scale[1] * c) ** 2):
+        hi = np.float64(np.float32(val))
+        out += [hi, val - hi]
+    return out
 
 
 _PROGRAMS: "dict[tuple[int, str], object]" = {}
@@ -169,7 +212,7 @@ def gl_project(ctx, model_or_spec, dirs, size):
     shape = v.shape[:-1]
     flat = np.zeros((int(np.prod(shape, dtype=np.int64)), 4), dtype=np.float32)
     flat[:, :3] = np.where(np.isfinite(v), v, 0.0).reshape(-1, 3)
-    model_id, params = gl_params(model_or_spec, size)
+    model_id, params = gl_params(model_or_spec, size, op="project")
     prog = _program(ctx, "projection/project.comp")
     prog["u_model"].value = model_id
     prog["u_p"].write(params.tobytes())

@@ -151,15 +151,27 @@ class VRSideBySide(PerspectiveModel):
         gx, gy = v[..., 0] / z * self.cot, v[..., 1] / z * self.cot
         rd = np.hypot(gx, gy)
         ok &= rd <= self.rd_max
-        rdc = np.minimum(rd, self.rd_max)
-        r = rdc.copy()
-        for _ in range(60):  # Newton on the radial law, monotone on [0, r_max]
+        rdc = np.where(ok, np.minimum(rd, self.rd_max), 0.0)
+        # safeguarded Newton on the radial law, monotone on [0, r_max]: keep a bracket [lo, hi]
+        lo = np.zeros_like(rdc)
+        hi = np.full_like(rdc, min(self.r_max, 1e6))
+        for _ in range(60):  # grow hi until it brackets (only needed without a fold)
+            short = self._law(hi) < rdc
+            if not short.any() or np.isfinite(self.r_max):
+                break
+            hi = np.where(short, 2.0 * hi, hi)
+        r = np.minimum(rdc, hi)
+        for _ in range(100):
             r2 = r * r
             f = self._law(r) - rdc
+            lo = np.where(f <= 0, r, lo)
+            hi = np.where(f >= 0, r, hi)
             d = (1 + 3 * self.k1 * r2 + 5 * self.k2 * r2 * r2) / self.norm
-            step = f / np.where(d > 1e-300, d, 1.0)
-            r = np.clip(r - step, 0.0, self.r_max)
-            if np.all(np.abs(step) <= 1e-15 * (1 + r)):
+            new = r - f / np.where(d > 1e-300, d, 1.0)
+            new = np.where((new > lo) & (new < hi) & (d > 1e-300), new, 0.5 * (lo + hi))
+            done = np.abs(new - r) <= 1e-15 * (1 + r)
+            r = new
+            if done.all():
                 break
         ok &= np.abs(self._law(r) - rdc) <= 1e-12 * (1 + rdc)
         ratio = np.where(rd > 1e-300, r / np.where(rd > 1e-300, rd, 1.0), self.norm)
