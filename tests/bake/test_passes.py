@@ -182,3 +182,17 @@ def test_venue_mesh_mirror_agrees_with_the_analytic_mirror_within_chord_error(sm
     # and the lit dome points stay within a few centimetres (normal interpolation error x throw)
     lit = ea.hit & mb.hit
     assert np.median(np.linalg.norm(ea.world_position[lit] - mb.world_position[lit], axis=1)) < 0.02
+
+
+def test_kannala_brandt_fisheye_venue_bakes(small_venue):
+    def kb(d):
+        d["projectors"][0]["lens"] = {"type": "fisheye",
+                                      "kannala_brandt": {"fx": 28.0, "fy": 28.0, "cx": 79.5, "cy": 44.5,
+                                                         "k": [0.01, 0.0, 0.0, 0.0]}}
+    venue, _ = small_venue("fisheye-dome", edit=kb)
+    b = bake_projector(venue, venue.projectors[0])
+    _check_clean(b)
+    # theta_d = r / 28 px reaches 90 degrees at r ~ 44 px: the whole 90-row picture height
+    assert 35.0 < b.stats()["hit_pct"] < 55.0
+    u = np.argwhere(b.hit)
+    assert abs(u[:, 1].mean() - 79.5) < 2 and abs(u[:, 0].mean() - 44.5) < 2  # centred on the principal point
