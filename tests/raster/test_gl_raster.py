@@ -147,6 +147,7 @@ def test_gl_edge_coverage_vs_supersampled_raycast(gl_ctx):
     for step in ("pstep", "gpstep"):
         g = rasterize(gl_ctx, Scene(meshes=[Mesh(V, [[0, 1, 2]])]), d, v, np.zeros(3), step=step, hsr="sum")
         assert np.abs(g.coverage - ref)[edge].mean() <= EDGE_COVERAGE_MEAN
+        assert np.abs(g.coverage - ref)[(ref == 0) | (ref == 1)].max() <= 0.5  # ramps stay within a pixel
 
 
 def test_gl_world_far_from_origin_and_hard_cases(gl_ctx):

@@ -48,6 +48,18 @@ def test_edge_coverage_vs_supersampled_raycast(edge_case, step, ramp, kind, limi
     assert pure_err == 0.0  # interior and empty pixels exact
 
 
+def test_gpstep_default_delta_on_a_rectilinear_map():
+    """Eq. (3a) as printed depends on the pixel frame's orientation; the default (gradient) delta does not."""
+    mm = rh.MapMaker(rh.rectilinear_dirs, (128, 96), fov_deg=90.0)
+    d, v = mm.map()
+    ref = rh.supersampled_coverage(mm, TRI_V, TRI_F[:1], EYE, n=16)
+    sc = Scene(meshes=[Mesh(TRI_V, TRI_F[:1])])
+    e_default = _edge_stats(rasterize_reference(sc, d, v, EYE, step="gpstep", hsr="sum").coverage, ref)[0]
+    e_eq3a = _edge_stats(rasterize_reference(sc, d, v, EYE, step="gpstep", hsr="sum",
+                                             delta=delta_texture(d, v, kind="eq3a")).coverage, ref)[0]
+    assert e_default <= EDGE_COVERAGE_MEAN < e_eq3a
+
+
 def test_fwidth_ramp_is_worse_than_gradient(edge_case):
     d, v, ref = edge_case
     sc = Scene(meshes=[Mesh(TRI_V, TRI_F[:1])])

@@ -108,11 +108,12 @@ class Rasterizer:
     coarse : int
         Refinement factor between the three binning levels along each axis: fine tiles of ``tile``
         pixels, mid tiles of ``tile * coarse``, coarse tiles of ``tile * coarse**2`` (binned in numpy).
-    delta_kind : {"eq3a", "grad"}
-        Definition of gpstep's delta texture.
+    delta_kind : {"grad", "eq3a"}
+        Definition of gpstep's delta texture (see :func:`toolkit.raster.steps.delta_texture`); the
+        default ``"grad"`` matches :func:`toolkit.raster.rasterize_reference`.
     """
 
-    def __init__(self, ctx, dirs, valid, tile: int = 16, *, coarse: int = 4, delta_kind: str = "eq3a"):
+    def __init__(self, ctx, dirs, valid, tile: int = 16, *, coarse: int = 4, delta_kind: str = "grad"):
         dirs = np.asarray(dirs, dtype=np.float64)
         valid = np.asarray(valid, dtype=bool)
         if dirs.ndim != 3 or dirs.shape[2] != 3 or valid.shape != dirs.shape[:2]:

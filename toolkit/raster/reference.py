@@ -74,7 +74,9 @@ def rasterize_reference(scene, dirs, valid, eye, *, step: str = "pstep", hsr: st
     miter : bool
         Apply the miter (bounding-cap) test to triangles [F (4)-(6)].
     delta : (H, W) float64, optional
-        gpstep's delta texture; default :func:`toolkit.raster.steps.delta_texture` (eq. 3a).
+        gpstep's delta texture; default ``delta_texture(dirs, valid, kind="grad")``: eq. (3a) as printed
+        (``kind="eq3a"``) depends on how the pixel frame is oriented against x, y, z and errs by about
+        0.03 on the edges of a 90 degree rectilinear map (0.018 with ``"grad"``).
 
     Returns
     -------
@@ -88,7 +90,7 @@ def rasterize_reference(scene, dirs, valid, eye, *, step: str = "pstep", hsr: st
     eye = np.asarray(eye, dtype=np.float64).reshape(3)
     dgx, dgy = map_derivatives(dirs, valid)
     if delta is None:
-        delta = delta_texture(dirs, valid)
+        delta = delta_texture(dirs, valid, kind="grad")
     if prims is None:
         prims = build_primitives(scene, eye, cull_back=cull_back)
     vidx = np.flatnonzero(valid.ravel())
