@@ -15,12 +15,14 @@ vec4 vstk_nscreen_unproject(dvec2 st_d, vec4 p[4]) {
     return vstk_finish(vec3(fx * c + s, fy, -fx * s + c), true);
 }
 
-// p[0] = (cot(Ω_v/2), ipd, k1, k2), p[1] = (1 + k1 + k2, r_max, 2 W / H, 0)
+// p[0] = (cot(Ω_v/2), ipd, k1, k2), p[1] = (1 + k1 + k2, r_max, 2 W / H, right eye?),
+// p[2] = (rd_max, S hi, S lo, C_left hi), p[3] = (C_left lo, C_right hi, C_right lo, 0) (see gl.gl_params)
 vec4 vstk_vr_unproject(dvec2 st_d, vec4 p[4]) {
     vec2 st = vec2(st_d);
     bool right = st.x >= 0.5;
-    float centre = 0.5 + (right ? 0.5 : -0.5) * p[0].y;
-    double fxd = (st_d.x - double(centre)) * double(p[1].z);
+    // f'x = s S - C with S = p[2].y + p[2].z, C = p[2].w + p[3].x (left) or p[3].y + p[3].z (right)
+    double big_c = right ? double(p[3].y) + double(p[3].z) : double(p[2].w) + double(p[3].x);
+    double fxd = st_d.x * (double(p[2].y) + double(p[2].z)) - big_c;
     double fyd = 2.0lf * st_d.y - 1.0lf;
     double r2 = fxd * fxd + fyd * fyd;
     // in double: 1 + k1 r^2 + k2 r^4 cancels near the fold of the radial law

@@ -90,3 +90,47 @@ def test_glsl_project_round_trips_the_glsl_map(gl_ctx):
 
     assert ok2[ok].all()
     assert np.abs(st - pixel_centres(size))[ok].max() < 2e-6
+
+
+def _random_specs(rng, n):
+    from toolkit.projection.universal import fov_max_deg
+
+    u = rng.uniform
+    out = []
+    for _ in range(n):
+        k = float(rng.choice([u(-1, 1), 0.0, 1e-6, -1e-6, 1.0, -1.0, 0.5, -0.5]))
+        hi = min(360.0, fov_max_deg(k) * (0.99 if k >= 0.5 else 1.0))
+        ft = rng.choice(["horizontal", "vertical", "diagonal", "horizontal4x3"])
+        out += [f"universal:fov={u(10, hi)},k={k},l={rng.choice([0, 1, u(0, 1)])},s={u(0.8, 1)},fov_type={ft}",
+                f"dome:compression={u(-80, 90)},tilt={u(-180, 180)},offset={u(-0.9, 0.9)}",
+                f"vr:fov={u(20, 170)},ipd={u(0, 1)},k1={u(-0.3, 0.5)},k2={u(-0.05, 0.1)}",
+                f"oblique:yaw={u(-80, 80)},pitch={u(-80, 80)},roll={u(-180, 180)},d={u(0.1, 10)},fov={u(10, 170)}",
+                f"spherelens:fov={u(10, 180)},fov_type={ft}",
+                f"ellipsoid:a={u(0.01, 3)},b={u(0.01, 3)},fov={u(10, 180)},fov_type={ft}",
+                f"equirect:hfov={u(10, 360)},vfov={u(10, 180)}", f"nscreen:n={rng.integers(1, 7)},fov={u(10, 120)}"]
+        w, h, z = u(0.5, 2), u(0.5, 2), u(0.5, 2)
+        out.append(f"offaxis:tl={-w}/{-h}/{z},bl={-w}/{h}/{z + u(-0.3, 0.3)},br={w}/{h}/{z},"
+                   f"eye={u(-.3, .3)}/{u(-.3, .3)}/{u(-.3, .3)}")
+    return out
+
+
+def test_glsl_parity_over_random_parameters(gl_ctx):
+    from toolkit.projection.gl import gl_project
+
+    rng = np.random.default_rng(1214)
+    for spec in _random_specs(rng, 4):
+        m = parse_model(spec)
+        size = (int(rng.integers(40, 120)), int(rng.integers(40, 120)))
+        ref, ok = perspective_map(m, size)
+        got, gok = gl_perspective_map(gl_ctx, m, size)
+        assert np.mean(ok != gok) <= 0.002, spec
+        both = ok & gok
+        if both.any():
+            assert _angles(ref[both], got[both]).max() <= GLSL_PARITY_RAD, spec
+        v = rng.normal(size=(1000, 3))
+        v /= np.linalg.norm(v, axis=1, keepdims=True)
+        st, o1 = m.project(v, size)
+        gst, o2 = gl_project(gl_ctx, m, v, size)
+        assert np.sum(o1 != o2) <= 4, spec
+        if (o1 & o2).any():
+            assert np.abs(st - gst)[o1 & o2].max() <= GLSL_PROJECT_ST, spec

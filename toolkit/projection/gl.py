@@ -88,6 +88,13 @@ def gl_params(model, size, op="unproject"):
         p[0] = [model.cot, model.params["ipd"], model.k1, model.k2]
         p[1] = [model.norm, min(model.r_max, 1e30), 2.0 * w / h, 1.0 if model.params["eye"] == "right" else 0.0]
         p[2, 0] = min(model.rd_max, 1e30)
+        # f'x = s S - C (S = 2 W / H, C = lens centre * S) as float hi + lo: with a wide fov (cot -> 0)
+        # the direction near the lens centre amplifies their rounding by 1 / cot
+        big_s = 2.0 * w / h
+        ipd = model.params["ipd"]
+        (p[2, 1], p[2, 2]) = _hi_lo(big_s)
+        (p[2, 3], p[3, 0]) = _hi_lo((0.5 - 0.5 * ipd) * big_s)
+        (p[3, 1], p[3, 2]) = _hi_lo((0.5 + 0.5 * ipd) * big_s)
     elif name == "spherelens":
         p[0] = [*aov_scale(model.fov_type(), size), model.c, 0]
         p[2] = _rim_terms(aov_scale(model.fov_type(), size), model.c)
