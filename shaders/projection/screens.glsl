@@ -18,8 +18,7 @@ vec4 vstk_nscreen_unproject(dvec2 st_d, vec4 p[4]) {
 // p[0] = (cot(Ω_v/2), ipd, k1, k2), p[1] = (1 + k1 + k2, r_max, 2 W / H, right eye?),
 // p[2] = (rd_max, S hi, S lo, C_left hi), p[3] = (C_left lo, C_right hi, C_right lo, 0) (see gl.gl_params)
 vec4 vstk_vr_unproject(dvec2 st_d, vec4 p[4]) {
-    vec2 st = vec2(st_d);
-    bool right = st.x >= 0.5;
+    bool right = st_d.x >= 0.5lf;
     // f'x = s S - C with S = p[2].y + p[2].z, C = p[2].w + p[3].x (left) or p[3].y + p[3].z (right)
     double big_c = right ? double(p[3].y) + double(p[3].z) : double(p[2].w) + double(p[3].x);
     double fxd = st_d.x * (double(p[2].y) + double(p[2].z)) - big_c;
