@@ -146,7 +146,7 @@ class PerspectiveModel:
         return type(self) is type(other) and self.params == other.params
 
     def __hash__(self):
-        return hash((type(self).__name__, tuple(sorted(self.params.items(), key=lambda kv: kv[0]))))
+        return hash((type(self).__name__, self.spec()))
 
     def unproject(self, st, size):
         """Picture coordinates to directions.
