@@ -113,3 +113,15 @@ def test_agrees_with_ffmpeg_v360_from_c6x1(tmp_path):
     ref, ok = perspective_map("equirect", (512, 256))
     err = _angle(_decode(got), ref)
     assert np.mean(err) < 0.01 and np.percentile(err, 99) < 0.03
+
+
+def test_universal_to_universal_eq26():
+    a = "universal:fov=250,k=0.3,l=0.6,s=0.85"
+    b = "universal:fov=180,k=-0.5,l=1,s=1,fov_type=vertical"
+    src, ok_a = _colour_of_dirs(a, (300, 200))
+    out, cov = convert_image(src, a, b, (120, 120), "bicubic")
+    ref, ok_b = perspective_map(b, (120, 120))
+    inside = ok_b & (cov == 1)
+    assert inside.mean() > 0.5
+    err = _angle(_decode(out)[inside], ref[inside])
+    assert np.median(err) < 0.01 and np.percentile(err, 99) < 0.03
