@@ -1,0 +1,62 @@
+"""The benchmark's cases run end to end (at toy sizes) and report what they claim to measure."""
+
+import numpy as np
+import pytest
+
+from toolkit.bench import cases_raster
+from toolkit.bench.baselines import Frame
+from toolkit.bench.suite import BenchConfig
+
+
+def test_accuracy_metrics_on_a_known_frame():
+    valid = np.ones((4, 4), bool)
+    gt = Frame(color=np.zeros((4, 4, 3)), coverage=np.zeros((4, 4)), depth=np.zeros((4, 4)))
+    gt.coverage[:, :2] = 1.0
+    gt.coverage[:, 2] = 0.5
+    gt.depth[:, :2] = 2.0
+    fr = Frame(color=np.zeros((4, 4, 3)), coverage=gt.coverage.copy(), depth=gt.depth.copy())
+    fr.coverage[:, 2] = 0.7
+    fr.depth[:, :2] = 2.1
+    a = cases_raster.accuracy(fr, gt, valid)
+    assert a["edge px"] == 4
+    assert a["edge cov err mean"] == pytest.approx(0.2)
+    assert a["empty/interior exact %"] == 100.0
+    assert a["depth err mean (m)"] == pytest.approx(0.1)
+    assert a["seam px"] == 0
+    fr.coverage[1, 0] = 0.5  # a crack inside the covered region: the inner pixels are (1..2, 0..1) minus borders
+    a2 = cases_raster.accuracy(fr, gt, valid)
+    assert a2["empty/interior exact %"] < 100.0
+
+
+def test_dominance_notes_name_winners_and_losers():
+    rows = [
+        {"method": "sphere a", "family": "sphere", "median_ms": 10.0, "edge cov err mean": 0.01},
+        {"method": "cube 512", "family": "cube", "median_ms": 20.0, "edge cov err mean": 0.05},
+        {"method": "ray cast 1 spp", "family": "raycast", "median_ms": 5.0, "edge cov err mean": 0.3},
+    ]
+    notes = cases_raster._dominance_notes(rows)
+    assert "beaten by sphere a" in notes[0]
+    assert "NO sphere setting" in notes[1]
+
+
+def test_raster_section_at_toy_size(gl_ctx, tmp_path, monkeypatch):
+    monkeypatch.setattr(cases_raster, "TIMING_SIZE", (64, 36))
+    monkeypatch.setattr(cases_raster, "ACCURACY_SIZE", (48, 27))
+    monkeypatch.setattr(cases_raster, "GT_GRID", 4)
+    monkeypatch.setattr(cases_raster, "BENCH_TRIANGLES", 300)
+    monkeypatch.setattr(cases_raster, "_sphere_settings", lambda q: [("pstep", "depth", 16), ("bstep", "depth", 16)])
+    monkeypatch.setattr(cases_raster, "_cube_settings", lambda q: [(64, 0)])
+    monkeypatch.setattr(cases_raster, "SPP_GRIDS", (1,))
+    cfg = BenchConfig(quick=True, repeat=5, warmup=0, repo=tmp_path, plots_dir=tmp_path / "docs" / "img")
+    secs = cases_raster.raster_methods(gl_ctx, cfg)
+    assert len(secs) == 2
+    for s in secs:
+        assert [r["method"] for r in s["rows"]] == ["sphere pstep depth t16", "sphere bstep depth t16", "cube 64",
+                                                    "ray cast 1 spp"]
+        for r in s["rows"]:
+            assert r["runs"] >= 5 and r["median_ms"] > 0
+            assert 0 <= r["edge cov err mean"] <= 1 and np.isfinite(r["PSNR dB"])
+        by = {r["method"]: r for r in s["rows"]}
+        # an anti-aliased step must beat the aliased one on edge coverage
+        assert by["sphere pstep depth t16"]["edge cov err mean"] < by["sphere bstep depth t16"]["edge cov err mean"]
+        assert (tmp_path / "docs" / "img").glob("*.png")

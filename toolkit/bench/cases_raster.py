@@ -1,0 +1,278 @@
+"""Rasterization: the visual-sphere rasterizer's settings against the classic baselines, same run.
+
+Workloads: a 180-degree fisheye map and a baked mirror-dome viewer map (no analytic inverse), a
+~100k-triangle scene filling every direction. Timing at 1280x720; accuracy at a reduced resolution
+(the same for every method) against Open3D ray casting at 16x16 samples per pixel.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from toolkit.bench.baselines import CubeFaceBaseline, Frame, interpolate_map, raycast_render, subpixel_offsets
+from toolkit.bench.runner import time_it
+from toolkit.bench.scenes import ArrayScene, bench_scene
+
+TIMING_SIZE = (1280, 720)
+ACCURACY_SIZE = (320, 180)
+GT_GRID = 16
+BENCH_TRIANGLES = 100_000
+TRIANGLE_COUNTS = (1_000, 10_000, 100_000, 1_000_000)
+RESOLUTIONS = ((640, 360), (1280, 720), (1920, 1080), (3840, 2160))
+
+
+@dataclasses.dataclass
+class Workload:
+    name: str
+    dirs: np.ndarray
+    valid: np.ndarray
+    eye: np.ndarray
+    sample_dirs: callable  # (n) -> (dirs (H, W, n*n, 3), valid (H, W, n*n))
+
+
+def fisheye_workload(size) -> Workload:
+    from toolkit.projection import parse_model, perspective_map
+
+    model = parse_model("fisheye:fov=180")
+    dirs, valid = perspective_map(model, size)
+    w, h = size
+
+    def sample(n):
+        off = subpixel_offsets(n)
+        ys, xs = np.mgrid[0:h, 0:w].astype(np.float64)
+        st = np.stack([(xs[..., None] + 0.5 + off[:, 0]) / w, (ys[..., None] + 0.5 + off[:, 1]) / h], axis=-1)
+        d, ok = model.unproject(st, size)
+        return d, ok & valid[..., None]
+
+    return Workload("fisheye 180°", dirs, valid, np.zeros(3), sample)
+
+
+def mirror_dome_workload(size) -> Workload:
+    from toolkit.bake.passes import bake_projector
+    from toolkit.bake.scene import build_trace_scene
+    from toolkit.maps.viewer import viewer_map
+    from toolkit.venue import default_venue_path, load_venue
+    from toolkit.venue.resize import scaled_venue
+
+    venue = load_venue(default_venue_path())
+    p = venue.projectors[0]
+    v = scaled_venue(venue, size[0] / p.resolution[0])
+    bake = bake_projector(v, v.projectors[0], scene=build_trace_scene(v))
+    eye = np.asarray(v.viewer.position, dtype=np.float64)
+    dirs, valid = viewer_map(bake.world_position, bake.hit, eye, normals=bake.surface_normal)
+    return Workload("mirror dome (baked)", dirs, valid, eye,
+                    lambda n: interpolate_map(dirs, valid, subpixel_offsets(n)))
+
+
+def raster_scene(sc: ArrayScene):
+    from toolkit.raster import Material, Mesh, Scene
+
+    return Scene(meshes=[Mesh(sc.vertices, sc.faces, colors=sc.colors)], materials=[Material(shading="unlit")])
+
+
+def frame_of(res) -> Frame:
+    return Frame(color=np.asarray(res.color, dtype=np.float64), coverage=np.asarray(res.coverage, dtype=np.float64),
+                 depth=np.asarray(res.depth, dtype=np.float64))
+
+
+def accuracy(fr: Frame, gt: Frame, valid: np.ndarray) -> dict:
+    """Edge coverage error (mean, max), colour PSNR, depth error and seam pixels against ``gt``."""
+    from scipy.ndimage import minimum_filter
+
+    edge = valid & (gt.coverage > 0) & (gt.coverage < 1)
+    cov_err = np.abs(fr.coverage - gt.coverage)
+    full = valid & (gt.coverage == 1.0)
+    inner = full & (minimum_filter(np.where(full, 1.0, 0.0), size=3, mode="constant") == 1.0)
+    mse = float(np.mean((fr.color[valid] - gt.color[valid]) ** 2)) if valid.any() else 0.0
+    dmask = full & (fr.coverage > 0.5)
+    return {
+        "edge px": int(edge.sum()),
+        "edge cov err mean": float(cov_err[edge].mean()) if edge.any() else 0.0,
+        "edge cov err max": float(cov_err[edge].max()) if edge.any() else 0.0,
+        "empty/interior exact %": 100.0 * float(np.mean(cov_err[valid & ~edge] < 1e-6)) if (valid & ~edge).any() else 100.0,
+        "PSNR dB": 10 * np.log10(1.0 / max(mse, 1e-12)),
+        "depth err mean (m)": float(np.abs(fr.depth - gt.depth)[dmask].mean()) if dmask.any() else None,
+        "seam px": int(np.sum(inner & (np.abs(fr.coverage - 1.0) > 1e-2))),
+    }
+
+
+def _sphere_settings(quick: bool):
+    steps = ("bstep", "pstep", "gpstep")
+    hsrs = ("depth", "front-to-back")
+    tiles = (16,) if quick else (8, 16)
+    return [(s, h, t) for s in steps for h in hsrs for t in tiles]
+
+
+def _cube_settings(quick: bool):
+    faces = (512, 1024) if quick else (512, 1024, 2048)
+    return [(f, ms) for f in faces for ms in (0, 4)]
+
+
+SPP_GRIDS = (1, 2, 4)  # 1, 4, 16 samples per pixel
+
+
+class Methods:
+    """Every method bound to one workload and scene: ``run(key) -> Frame``."""
+
+    def __init__(self, ctx, wl: Workload, sc: ArrayScene, quick: bool):
+        from toolkit.raster import Rasterizer
+
+        self.ctx, self.wl, self.sc = ctx, wl, sc
+        self.scene = raster_scene(sc)
+        self.rasterizers = {t: Rasterizer(ctx, wl.dirs, wl.valid, tile=t) for t in {t for _, _, t in _sphere_settings(quick)}}
+        self.cubes = {}
+        self.samples = {}
+
+    def sphere(self, step, hsr, tile) -> Frame:
+        # every benchmark object is a closed mesh: back faces are culled (as the cube baseline's depth
+        # test and the ray caster effectively do)
+        return frame_of(self.rasterizers[tile].render(self.scene, self.wl.eye, step=step, hsr=hsr, cull_back=True))
+
+    def cube(self, face, msaa) -> Frame:
+        key = (face, msaa)
+        if key not in self.cubes:
+            cb = CubeFaceBaseline(self.ctx, face, msaa, self.wl.dirs.astype(np.float32), self.wl.valid)
+            cb.set_scene(self.sc.vertices, self.sc.faces, self.sc.colors, self.wl.eye)
+            self.cubes[key] = cb
+        cb = self.cubes[key]
+        cb.render()
+        return cb.read()
+
+    def raycast(self, grid) -> Frame:
+        if grid not in self.samples:
+            self.samples[grid] = self.wl.sample_dirs(grid)
+        d, ok = self.samples[grid]
+        return raycast_render(self.sc.vertices, self.sc.faces, self.sc.colors, d, ok, self.wl.eye)
+
+    def release(self):
+        for r in self.rasterizers.values():
+            r.release()
+
+
+def _all_methods(quick):
+    out = [("sphere", f"sphere {s} {h} t{t}", (s, h, t)) for s, h, t in _sphere_settings(quick)]
+    out += [("cube", f"cube {f}{' MSAA4' if m else ''}", (f, m)) for f, m in _cube_settings(quick)]
+    out += [("raycast", f"ray cast {g * g} spp", (g,)) for g in SPP_GRIDS]
+    return out
+
+
+def _call(methods: Methods, family, args) -> Frame:
+    return getattr(methods, family)(*args)
+
+
+def raster_methods(ctx, cfg) -> list[dict]:
+    """ms/frame at 1280x720 and accuracy at 320x180 for every method x setting, both workloads."""
+    from toolkit.bench.plots import plot_error_vs_time
+
+    n_tris = BENCH_TRIANGLES
+    sections = []
+    for make in (fisheye_workload, mirror_dome_workload):
+        wl_t = make(TIMING_SIZE)
+        wl_a = make(ACCURACY_SIZE)
+        sc_t = bench_scene(n_tris, eye=wl_t.eye)
+        sc_a = bench_scene(n_tris, eye=wl_a.eye)
+        # ground truth: 16 x 16 samples per pixel, ray cast
+        d, ok = wl_a.sample_dirs(GT_GRID)
+        gt = raycast_render(sc_a.vertices, sc_a.faces, sc_a.colors, d, ok, wl_a.eye)
+        del d, ok
+        m_t = Methods(ctx, wl_t, sc_t, cfg.quick)
+        m_a = Methods(ctx, wl_a, sc_a, cfg.quick)
+        rows = []
+        for family, label, args in _all_methods(cfg.quick):
+            heavy = family == "raycast" and args[0] >= 4
+            t = time_it(lambda: _call(m_t, family, args), repeat=cfg.repeat, warmup=1, budget_s=60 if heavy else 120)
+            acc = accuracy(_call(m_a, family, args), gt, wl_a.valid)
+            rows.append({"method": label, "family": family, "median_ms": t.median_ms,
+                         "min–max": f"{t.min_ms:.0f}–{t.max_ms:.0f}", "runs": len(t.runs_ms), **acc})
+        m_t.release()
+        m_a.release()
+        slug = "fisheye" if "fisheye" in wl_t.name else "mirror_dome"
+        plot = cfg.plots_dir / f"raster_{slug}_edge_error_vs_ms.png"
+        pts = [{"label": r["method"].replace("sphere ", "").replace("ray cast ", "rc "), "family": r["family"],
+                "median_ms": r["median_ms"], "err": r["edge cov err mean"]} for r in rows]
+        plot_error_vs_time(plot, f"{wl_t.name}: edge coverage error vs time ({n_tris // 1000}k triangles)", pts,
+                           "err", "mean edge-pixel coverage error (vs 16x16 ray cast)")
+        notes = _dominance_notes(rows)
+        sections.append({
+            "id": f"raster_{slug}",
+            "title": f"Rasterization methods — {wl_t.name} map, {sc_t.n_triangles} triangles",
+            "intro": f"ms/frame (with readback to numpy) at {TIMING_SIZE[0]}x{TIMING_SIZE[1]}; accuracy at "
+                     f"{ACCURACY_SIZE[0]}x{ACCURACY_SIZE[1]} against ray casting at {GT_GRID}x{GT_GRID} samples per "
+                     "pixel (for the baked map the sub-pixel directions are bilinear in the map). 'seam px': interior "
+                     "pixels (3x3 neighbourhood fully covered in the ground truth) whose coverage is not 1 ± 0.01.",
+            "columns": ["method", "median_ms", "min–max", "runs", "edge cov err mean", "edge cov err max",
+                        "empty/interior exact %", "PSNR dB", "depth err mean (m)", "seam px"],
+            "rows": rows,
+            "plots": [str(plot.relative_to(cfg.repo / "docs")) if plot.is_relative_to(cfg.repo / "docs") else str(plot)],
+            "notes": notes,
+        })
+    return sections
+
+
+def _dominance_notes(rows: list[dict]) -> list[str]:
+    """For every baseline setting: the fastest sphere setting that is both faster and at least as accurate."""
+    notes = []
+    sphere = [r for r in rows if r["family"] == "sphere"]
+    for b in (r for r in rows if r["family"] != "sphere"):
+        better = [s for s in sphere if s["median_ms"] < b["median_ms"] and s["edge cov err mean"] <= b["edge cov err mean"]]
+        if better:
+            s = min(better, key=lambda r: r["median_ms"])
+            notes.append(f"{b['method']} ({b['median_ms']:.0f} ms, edge err {b['edge cov err mean']:.3f}): beaten by "
+                         f"{s['method']} ({s['median_ms']:.0f} ms, {s['edge cov err mean']:.3f})")
+        else:
+            notes.append(f"{b['method']} ({b['median_ms']:.0f} ms, edge err {b['edge cov err mean']:.3f}): "
+                         "NO sphere setting is both faster and at least as accurate in this run")
+    return notes
+
+
+def scaling(ctx, cfg) -> dict:
+    """Time vs triangles (1k -> 1M) and vs resolution (640x360 -> 3840x2160), fisheye map."""
+    from toolkit.bench.plots import plot_scaling
+
+    tri_counts = TRIANGLE_COUNTS[:-1] if cfg.quick else TRIANGLE_COUNTS
+    sizes = RESOLUTIONS[:-1] if cfg.quick else RESOLUTIONS
+    methods = (("sphere", "sphere pstep depth", ("pstep", "depth", 16)),
+               ("cube", "cube 1024", (1024, 0)),
+               ("raycast", "ray cast 1 spp", (1,)))
+    rows = []
+    series_t = {label: ([], []) for _, label, _ in methods}
+    wl = fisheye_workload(TIMING_SIZE)
+    for n in tri_counts:
+        sc = bench_scene(n, eye=wl.eye)
+        m = Methods(ctx, wl, sc, True)
+        for family, label, args in methods:
+            t = time_it(lambda: _call(m, family, args), repeat=cfg.repeat, warmup=1, budget_s=60)
+            rows.append({"axis": "triangles", "value": sc.n_triangles, "size": f"{TIMING_SIZE[0]}x{TIMING_SIZE[1]}",
+                         "method": label, "median_ms": t.median_ms, "min–max": f"{t.min_ms:.0f}–{t.max_ms:.0f}"})
+            series_t[label][0].append(sc.n_triangles)
+            series_t[label][1].append(t.median_ms)
+        m.release()
+    series_r = {label: ([], []) for _, label, _ in methods}
+    sc = bench_scene(BENCH_TRIANGLES)
+    for size in sizes:
+        wl_s = fisheye_workload(size)
+        m = Methods(ctx, wl_s, sc, True)
+        for family, label, args in methods:
+            t = time_it(lambda: _call(m, family, args), repeat=cfg.repeat, warmup=1, budget_s=60)
+            rows.append({"axis": "resolution", "value": size[0] * size[1], "size": f"{size[0]}x{size[1]}",
+                         "method": label, "median_ms": t.median_ms, "min–max": f"{t.min_ms:.0f}–{t.max_ms:.0f}"})
+            series_r[label][0].append(size[0] * size[1])
+            series_r[label][1].append(t.median_ms)
+        m.release()
+    p1 = cfg.plots_dir / "scaling_triangles.png"
+    p2 = cfg.plots_dir / "scaling_resolution.png"
+    plot_scaling(p1, f"time vs triangles (fisheye {TIMING_SIZE[0]}x{TIMING_SIZE[1]})", series_t, "triangles")
+    plot_scaling(p2, "time vs resolution (100k triangles)", series_r, "pixels")
+    notes = []
+    for label, (xs, ys) in series_t.items():
+        if len(xs) >= 3:
+            i1 = int(np.argmin(np.abs(np.log(np.asarray(xs) / 1e3))))
+            i100 = int(np.argmin(np.abs(np.log(np.asarray(xs) / 1e5))))
+            notes.append(f"{label}: time(100k) / time(1k) = {ys[i100] / ys[i1]:.1f}" + (" (target <= 15)" if label.startswith("sphere") else ""))
+    rel = [str(p.relative_to(cfg.repo / "docs")) if p.is_relative_to(cfg.repo / "docs") else str(p) for p in (p1, p2)]
+    return {"id": "scaling", "title": "Scaling: time vs triangles and vs resolution",
+            "intro": "Fisheye 180° map; the scene is the benchmark's icosphere field; times include readback.",
+            "columns": ["axis", "value", "size", "method", "median_ms", "min–max"], "rows": rows,
+            "plots": rel, "notes": notes}
