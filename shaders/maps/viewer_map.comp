@@ -7,11 +7,10 @@
 #endif
 layout(local_size_x = VSTK_LOCAL_X, local_size_y = VSTK_LOCAL_Y) in;
 
-layout(rgba32f, binding = 0) readonly uniform image2D u_world;      // S.xyz, hit
-layout(rgba32f, binding = 1) readonly uniform image2D u_normal_len;  // n.xyz, path length (m)
-layout(r32f, binding = 2) readonly uniform image2D u_cos;            // incidence cosine
-layout(rgba32f, binding = 3) writeonly uniform image2D u_map;        // v.xyz, valid
-layout(r32f, binding = 4) writeonly uniform image2D u_bright;        // brightness in [0, 1]
+layout(rgba32f, binding = 0) readonly uniform image2D u_world;       // S.xyz, path length (> 0 where lit)
+layout(rgba32f, binding = 1) readonly uniform image2D u_normal_cos;  // n.xyz, incidence cosine
+layout(rgba32f, binding = 2) writeonly uniform image2D u_map;        // v.xyz, valid
+layout(r32f, binding = 3) writeonly uniform image2D u_bright;        // brightness in [0, 1]
 
 uniform vec3 u_eye;
 uniform mat3 u_rotation;     // W' (row vector times matrix)
@@ -29,16 +28,15 @@ void main() {
     ivec2 p = ivec2(gl_GlobalInvocationID.xy);
     if (p.x >= u_size.x || p.y >= u_size.y) return;
     vec4 s = imageLoad(u_world, p);
-    vec4 nl = imageLoad(u_normal_len, p);
     vec4 v = vec4(0.0);
     float b = 0.0;
-    if (s.w > 0.5) {
-        v = vstk_viewer_dir(s.xyz, u_eye, nl.xyz, u_use_normal);
+    if (s.w > 0.0) {
+        vec4 nc = imageLoad(u_normal_cos, p);
+        v = vstk_viewer_dir(s.xyz, u_eye, nc.xyz, u_use_normal);
         v.xyz = v.xyz * u_rotation;
         vec2 uv = vec2(p) + 0.5 - u_principal;
         float rho2 = dot(uv, uv) / u_half_diag2;
-        float q = vstk_brightness_q(nl.w, imageLoad(u_cos, p).x, rho2, u_inverse_square, u_incidence,
-                                    u_vignetting, u_min_cos);
+        float q = vstk_brightness_q(s.w, nc.w, rho2, u_inverse_square, u_incidence, u_vignetting, u_min_cos);
         b = clamp(q / u_q_max, 0.0, 1.0);
     }
     imageStore(u_map, p, v);

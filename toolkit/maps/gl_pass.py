@@ -57,14 +57,16 @@ class ViewerMapPass:
         # q_max does not depend on the eye: the float64 reference computes it once
         _, self.q_max = brightness_mask(path, ok, cos_incidence=cos_incidence, inverse_square=inverse_square,
                                         vignetting=vignetting, principal_point=principal_point, min_cos=min_cos)
-        world = np.concatenate([np.where(ok[..., None], wp, 0.0), ok[..., None]], axis=-1).astype(np.float32)
+        # two RGBA32F inputs (two fetches a pixel): (S.xyz, L) with L > 0 exactly where lit (1 when
+        # there is no path term), and (n.xyz, cos)
+        lw = np.where(ok, np.maximum(path, 1e-20) if inverse_square else 1.0, 0.0)
+        world = np.concatenate([np.where(ok[..., None], wp, 0.0), lw[..., None]], axis=-1).astype(np.float32)
         nrm = np.zeros((h, w, 3)) if normals is None else np.asarray(normals, dtype=np.float64)
-        nl = np.concatenate([nrm, path[..., None]], axis=-1).astype(np.float32)
-        cos = np.zeros((h, w), np.float32) if cos_incidence is None else np.asarray(cos_incidence, np.float32)
+        cos = np.zeros((h, w)) if cos_incidence is None else np.asarray(cos_incidence, dtype=np.float64)
+        nc = np.concatenate([nrm, cos[..., None]], axis=-1).astype(np.float32)
         self._tex_in = [
             ctx.texture((w, h), 4, np.ascontiguousarray(world).tobytes(), dtype="f4"),
-            ctx.texture((w, h), 4, np.ascontiguousarray(nl).tobytes(), dtype="f4"),
-            ctx.texture((w, h), 1, np.ascontiguousarray(cos).tobytes(), dtype="f4"),
+            ctx.texture((w, h), 4, np.ascontiguousarray(nc).tobytes(), dtype="f4"),
         ]
         self.map_texture = ctx.texture((w, h), 4, dtype="f4")
         self.brightness_texture = ctx.texture((w, h), 1, dtype="f4")
@@ -127,8 +129,8 @@ class ViewerMapPass:
         if self.mode == "compute":
             for unit, tex in enumerate(self._tex_in):
                 tex.bind_to_image(unit, read=True, write=False)
-            self.map_texture.bind_to_image(3, read=False, write=True)
-            self.brightness_texture.bind_to_image(4, read=False, write=True)
+            self.map_texture.bind_to_image(2, read=False, write=True)
+            self.brightness_texture.bind_to_image(3, read=False, write=True)
             self.program.run(*self._groups, 1)
             return
         import moderngl
