@@ -63,3 +63,22 @@ def test_json_scene_and_errors(tmp_path):
     with pytest.raises(InputError, match="not valid JSON"):
         load_scene(str(tmp_path / "bad3.json"))
     assert load_scene(str(tmp_path / "box.ply")).triangle_count == 12
+
+
+def test_keyframes_and_textured_mesh_file(tmp_path):
+    import trimesh
+    from PIL import Image
+
+    sc = load_scene("builtin:demo")
+    cube = sc.meshes[2]
+    np.testing.assert_allclose(sc.at(1.0).meshes[2].vertices - cube.vertices, np.tile([0, 0, 0.25], (24, 1)))
+    np.testing.assert_allclose(sc.at(9.0).meshes[2].vertices, cube.vertices)  # held after the last key
+    box = trimesh.creation.box(extents=(1, 1, 1))
+    uv = np.random.default_rng(0).random((len(box.vertices), 2))
+    img = Image.fromarray(np.full((4, 4, 3), [255, 0, 0], np.uint8))
+    box.visual = trimesh.visual.TextureVisuals(uv=uv, image=img)
+    box.export(tmp_path / "box.glb")
+    s2 = load_scene(str(tmp_path / "box.glb"))
+    assert s2.meshes[0].uvs is not None
+    mat = s2.materials[s2.meshes[0].material]
+    assert mat.texture is not None and mat.texture[..., 0].min() > 0.99 and mat.texture[..., 1].max() < 0.01

@@ -117,8 +117,14 @@ def demo_scene(detail: int = 1) -> Scene:
     k = np.arange(12)
     centers = np.stack([4 * np.cos(k * np.pi / 6 + 0.2), 4 * np.sin(k * np.pi / 6 + 0.2), 2.5 + 0.5 * np.sin(k)], -1)
     parts = [Particles(centers, 0.25, colors=np.full((12, 3), 1.0), material=5, velocity=(0, 0, 0.1))]
-    lights = [Light("point", position=(0.0, 0.0, 4.0), color=(0.8, 0.8, 0.8)),
-              Light("directional", direction=(-0.3, -0.5, -1.0), color=(0.4, 0.4, 0.35)),
-              Light("spot", position=(0.0, 0.0, 5.0), direction=(0.0, 3.0, -4.0), color=(0.9, 0.9, 1.0),
-                    inner_deg=8.0, outer_deg=14.0)]
-    return Scene(meshes=meshes, lines=lines, particles=parts, materials=mats, lights=lights, ambient=(0.15, 0.15, 0.15))
+    meshes[2].keyframes = [(0.0, (0.0, 0.0, 0.0)), (2.0, (0.0, 0.0, 0.5)), (4.0, (0.0, 0.0, 0.0))]
+    return Scene(meshes=meshes, lines=lines, particles=parts, materials=mats, lights=default_lights(),
+                 ambient=(0.15, 0.15, 0.15))
+
+
+def default_lights() -> list:
+    """Point, directional and spot lights (also given to mesh files loaded without a scene file)."""
+    return [Light("point", position=(0.0, 0.0, 4.0), color=(0.8, 0.8, 0.8)),
+            Light("directional", direction=(-0.3, -0.5, -1.0), color=(0.4, 0.4, 0.35)),
+            Light("spot", position=(0.0, 0.0, 5.0), direction=(0.0, 3.0, -4.0), color=(0.9, 0.9, 1.0),
+                  inner_deg=8.0, outer_deg=14.0)]

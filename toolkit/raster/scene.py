@@ -70,8 +70,9 @@ class Light:
 class Mesh:
     """Triangles. ``vertices (n, 3) float64`` world metres, ``faces (m, 3) int`` (any winding: the
     rasterizer orients each triangle towards the eye), optional ``colors (n, 3)``, ``normals (n, 3)``,
-    ``uvs (n, 2)``; ``material`` indexes :attr:`Scene.materials`; ``velocity (3,)`` m/s for
-    :meth:`Scene.at`."""
+    ``uvs (n, 2)``; ``material`` indexes :attr:`Scene.materials`; ``velocity (3,)`` m/s and
+    ``keyframes`` (a list of ``(t_s, (x, y, z))`` translations, linearly interpolated, held outside
+    their time range) for :meth:`Scene.at`."""
 
     vertices: np.ndarray
     faces: np.ndarray
@@ -80,6 +81,17 @@ class Mesh:
     uvs: np.ndarray | None = None
     material: int = 0
     velocity: tuple = (0.0, 0.0, 0.0)
+    keyframes: list | None = None
+
+    def offset_at(self, t_s: float) -> np.ndarray:
+        """Translation ``(3,)`` at time ``t_s``: ``velocity * t`` plus the interpolated keyframe."""
+        off = np.asarray(self.velocity, dtype=np.float64) * t_s
+        if self.keyframes:
+            ts = np.array([k[0] for k in self.keyframes], dtype=np.float64)
+            xs = np.array([k[1] for k in self.keyframes], dtype=np.float64).reshape(-1, 3)
+            order = np.argsort(ts)
+            off = off + np.array([np.interp(t_s, ts[order], xs[order, c]) for c in range(3)])
+        return off
 
     def __post_init__(self):
         self.vertices = np.asarray(self.vertices, dtype=np.float64).reshape(-1, 3)
@@ -163,19 +175,43 @@ class Scene:
         return int(sum(len(m.faces) for m in self.meshes))
 
     def at(self, t_s: float) -> "Scene":
-        """The scene at time ``t_s`` seconds (velocity animation: every object moves rigidly)."""
+        """The scene at time ``t_s`` seconds (velocity and keyframe animation; objects move rigidly)."""
         def moved(obj, attr):
             v = np.asarray(obj.velocity, dtype=np.float64)
             if not np.any(v):
                 return obj
             return dataclasses.replace(obj, **{attr: getattr(obj, attr) + v * t_s})
 
+        def moved_mesh(m):
+            off = m.offset_at(t_s)
+            return m if not np.any(off) else dataclasses.replace(m, vertices=m.vertices + off)
+
         return dataclasses.replace(
             self,
-            meshes=[moved(m, "vertices") for m in self.meshes],
+            meshes=[moved_mesh(m) for m in self.meshes],
             lines=[moved(ln, "segments") for ln in self.lines],
             particles=[moved(p, "centers") for p in self.particles],
         )
+
+
+def material_from_trimesh(tm) -> Material | None:
+    """The file's material (base colour and texture image) as a Phong-shaded :class:`Material`, or None."""
+    vis = getattr(tm, "visual", None)
+    mat = getattr(vis, "material", None) if vis is not None else None
+    if mat is None:
+        return None
+    color = (1.0, 1.0, 1.0)
+    for attr in ("baseColorFactor", "diffuse", "main_color"):
+        c = getattr(mat, attr, None)
+        if c is not None:
+            c = np.asarray(c, dtype=np.float64).ravel()[:3]
+            color = tuple(c / 255.0 if c.max() > 1.0 else c)
+            break
+    tex = None
+    img = getattr(mat, "baseColorTexture", None) or getattr(mat, "image", None)
+    if img is not None:
+        tex = np.asarray(img.convert("RGB"), dtype=np.float64) / 255.0
+    return Material(color=color, shading="phong", reflection="blinn", ks=(0.2, 0.2, 0.2), texture=tex)
 
 
 def mesh_from_trimesh(tm, material: int = 0) -> Mesh:
@@ -214,7 +250,13 @@ def load_scene(spec: str) -> Scene:
     if not path.is_file():
         raise InputError(f"{path}: no such scene file (give a .json scene, a mesh file, or builtin:demo)")
     if path.suffix.lower() != ".json":
-        return Scene(meshes=[_load_mesh_file(path)])
+        tm = _load_trimesh(path)
+        mat = material_from_trimesh(tm)
+        if mat is None:
+            return Scene(meshes=[mesh_from_trimesh(tm)])
+        from toolkit.raster.demo_scene import default_lights
+
+        return Scene(meshes=[mesh_from_trimesh(tm, 1)], materials=[Material(), mat], lights=default_lights())
     try:
         doc = json.loads(path.read_text(encoding="utf-8"))
     except json.JSONDecodeError as exc:
@@ -232,9 +274,10 @@ def load_scene(spec: str) -> Scene:
             mesh = _load_mesh_file(path.parent / m.pop("file"), material=int(m.pop("material", 0)))
             mesh.vertices = mesh.vertices * float(m.pop("scale", 1.0)) + np.asarray(m.pop("translate", (0, 0, 0)))
             mesh.velocity = tuple(m.pop("velocity", (0, 0, 0)))
+            mesh.keyframes = m.pop("keyframes", None)
             if m:
                 raise InputError(f"{path}: meshes: unknown key(s) {sorted(m)} "
-                                 "(allowed: file, material, translate, scale, velocity)")
+                                 "(allowed: file, material, translate, scale, velocity, keyframes)")
             meshes.append(mesh)
         for pg in doc.get("polygons", []):
             pg = dict(pg)
@@ -247,13 +290,16 @@ def load_scene(spec: str) -> Scene:
                  ambient=tuple(doc.get("ambient", (0.1, 0.1, 0.1))))
 
 
-def _load_mesh_file(path: Path, material: int = 0) -> Mesh:
+def _load_trimesh(path: Path):
     import trimesh
 
     if not path.is_file():
         raise InputError(f"{path}: no such mesh file")
     try:
-        tm = trimesh.load(str(path), force="mesh")
+        return trimesh.load(str(path), force="mesh")
     except Exception as exc:
         raise InputError(f"{path}: not a readable mesh ({exc})") from exc
-    return mesh_from_trimesh(tm, material)
+
+
+def _load_mesh_file(path: Path, material: int = 0) -> Mesh:
+    return mesh_from_trimesh(_load_trimesh(path), material)
