@@ -1,20 +1,24 @@
-"""The GL rasterizer: moderngl compute shaders with two-level tile binning.
+"""The GL rasterizer: moderngl compute shaders with three-level tile binning.
 
 Per map (once, :class:`Rasterizer`): the directions are uploaded, ``map_prep.comp`` computes the
-derivative textures and gpstep's delta on the GPU, and the tiles' bounding cones (fine tiles of
-``tile`` pixels and coarse tiles of ``tile * coarse`` pixels) are computed in numpy.
+derivative textures and gpstep's delta on the GPU, and the bounding cones of the tiles of three
+levels (fine: ``tile`` px, mid: ``tile * coarse``, coarse: ``tile * coarse**2``) are computed in numpy.
 
 Per frame (:meth:`Rasterizer.render`):
 
-1. float64 setup on the CPU (:func:`toolkit.raster.primitives.build_primitives`, eye subtracted in
-   float64, sorted front to back), packed to float32 and uploaded;
-2. ``bin_coarse.comp``: one workgroup per coarse tile walks the primitives and appends those whose
-   bounding cap meets the tile's cone, order preserved;
-3. ``raster.comp``: one workgroup per fine tile walks its coarse tile's list, keeps the primitives
-   whose cap meets the fine tile's cone (ordered workgroup compaction) and evaluates only those per
-   pixel, so the cost follows the covered pixels; front-to-back mode stops a tile once every pixel
-   is fully covered;
-4. ``shade.comp``: per-pixel lighting of Phong-shaded materials.
+1. float64 setup on the CPU (:func:`toolkit.raster.primitives.build_primitives`: the eye is
+   subtracted in float64, triangles oriented, sorted front to back), packed to float32;
+2. coarse binning in numpy (:func:`toolkit.raster.binning.coarse_lists`): ordered per-coarse-tile
+   lists of the primitives whose bounding cap meets the tile's cone;
+3. ``bin_refine.comp`` twice (coarse -> mid -> fine): one invocation per child tile filters its
+   parent's list, order preserved, no atomics or barriers;
+4. ``raster.comp``: one invocation per pixel, one workgroup per fine tile, evaluates only the
+   primitives of its tile's list, so the cost follows the covered pixels (front-to-back mode stops a
+   pixel once it is fully covered);
+5. ``shade.comp``: per-pixel lighting of Phong-shaded materials.
+
+Shaders are specialized per frame with ``#define`` s (step, hidden-surface mode, the primitive kinds
+and attributes present): llvmpipe executes both sides of a divergent branch, so unused paths cost.
 """
 
 from __future__ import annotations
