@@ -169,3 +169,27 @@ def test_gl_world_far_from_origin_and_hard_cases(gl_ctx):
                 assert np.isfinite(x).all()
             np.testing.assert_allclose(h.coverage, 1.0, atol=1e-6)  # the eye is inside the particle
             assert np.abs(h.depth - ref.depth).max() <= 1e-4
+
+
+@pytest.mark.parametrize("what", ["lines", "particles", "empty", "no-valid-pixel"])
+def test_gl_specialized_scenes(gl_ctx, what):
+    from toolkit.raster import Lines
+
+    d, v = rh.MapMaker(rh.rectilinear_dirs, (40, 30), fov_deg=90.0).map()
+    if what == "no-valid-pixel":
+        v = np.zeros_like(v)
+    seg = np.array([[[3.0, -2.0, -0.5], [3.0, 2.0, 0.7]], [[3.0, 0.0, -1.0], [2.0, 0.5, 1.0]]])
+    sc = {"lines": Scene(lines=[Lines(seg, width_px=2.0)]),
+          "particles": Scene(particles=[Particles([[3.0, 0.2, 0.1], [5.0, -1.0, 0.5]], [0.5, 0.3])]),
+          "empty": Scene(), "no-valid-pixel": Scene(particles=[Particles([[3.0, 0.2, 0.1]], [0.5])])}[what]
+    with Rasterizer(gl_ctx, d, v, tile=8) as r:
+        for step in ("bstep", "pstep", "gpstep"):
+            g = r.render(sc, np.zeros(3), step, "front-to-back")
+            ref = rasterize_reference(sc, d, v, np.zeros(3), step=step, hsr="front-to-back")
+            dc = np.abs(g.coverage - ref.coverage)
+            assert (dc > COV_F32).sum() <= 2, (what, step)
+            assert np.isfinite(g.depth).all()
+            if what in ("empty", "no-valid-pixel"):
+                assert g.coverage.max() == 0 and (g.prim_id == -1).all()
+            else:
+                assert g.coverage.sum() > 10
