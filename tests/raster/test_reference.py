@@ -131,7 +131,7 @@ def test_depth_test_keeps_the_nearer_surface():
     for hsr in ("depth", "front-to-back"):
         r = rasterize_reference(sc, d, v, EYE, hsr=hsr)
         c = r.color[12, 16]
-        assert c[1] == pytest.approx(0.8) and c[0] == pytest.approx(0.0), hsr  # default material 0.8
+        assert c[1] == pytest.approx(1.0) and c[0] == pytest.approx(0.0), hsr  # default material is white
         assert r.depth[12, 16] == pytest.approx(2.0 / d[12, 16, 0], rel=1e-9)
         assert np.abs(r.coverage - 1.0).max() <= WATERTIGHT_COVERAGE  # big triangle fills the view
 

@@ -31,7 +31,7 @@ class Material:
     ``bump``: (h, w) height map in texture units; ``bump_scale`` scales it.
     """
 
-    color: tuple = (0.8, 0.8, 0.8)
+    color: tuple = (1.0, 1.0, 1.0)
     shading: str = "unlit"
     reflection: str = "blinn"
     ka: tuple = (1.0, 1.0, 1.0)
