@@ -70,3 +70,20 @@ def test_pfm_round_trip_and_bad_format(rng, small_venue, tmp_path):
     venue, res = _maps(small_venue, tmp_path, "cave", size=(32, 18))
     with pytest.raises(InputError, match="allowed bourke, mpcdi"):
         export_venue(venue, res, tmp_path / "x", "obj")
+
+
+def test_domemaster_puts_the_front_of_a_tilted_dome_at_the_bottom(small_venue):
+    venue, _ = small_venue("fisheye-dome", size=(32, 18))
+    spec, c_from_w, size = default_content(venue)
+    axis = np.asarray(venue.surfaces[0].axis())
+    lean = axis - axis[2] * np.array([0.0, 0.0, 1.0])
+    lean /= np.linalg.norm(lean)
+    assert lean[1] < 0  # the schema: + tilt leans the zenith towards -Y
+    model = parse_model(spec)
+    behind = (axis - 0.5 * lean) / np.linalg.norm(axis - 0.5 * lean)  # the dome behind the zenith
+    (st_front, st_zenith, st_back), ok = model.project(np.array([lean, axis, behind]) @ c_from_w.T, size)
+    assert ok.all()
+    np.testing.assert_allclose(st_zenith, [0.5, 0.5], atol=1e-12)
+    # equidistant: the horizon in front is 90 - 30 = 60 degrees from the zenith, at t = 0.5 + 0.5 * 60 / 90
+    assert st_front[1] == pytest.approx(0.5 + 0.5 * 60 / 90) and abs(st_front[0] - 0.5) < 1e-9 and st_back[1] < 0.5
+    assert np.linalg.det(c_from_w) == pytest.approx(1.0)

@@ -14,7 +14,7 @@
   signal-space blend x brightness at the projector's resolution, gamma embedded).
 
 The content is what a player shows: a picture in the content model (default ``fisheye:fov=180``,
-a domemaster looking up the dome axis with the front, world +Y, at the bottom, for venues with a
+a domemaster looking up the dome axis with the audience's front at the bottom, for venues with a
 dome; ``equirect`` looking along world +Y otherwise), and each node's content coordinate is the
 viewer's direction to the surface point it lights (eq. 34a) projected into that model.
 """
@@ -35,14 +35,36 @@ from toolkit.io import atomic_write_bytes, atomic_write_text
 FORMATS = ("bourke", "mpcdi")
 
 
+def _front(venue, axis) -> np.ndarray:
+    """The audience's front, perpendicular to ``axis``: where a tilted dome leans, else the viewer's forward."""
+    axis = np.asarray(axis, dtype=np.float64)
+    lean = axis - axis[2] * np.array([0.0, 0.0, 1.0])
+    cands = [lean]
+    viewer = getattr(venue, "viewer", None)
+    if viewer is not None and hasattr(viewer, "world_from_viewer"):
+        cands.append(np.asarray(viewer.world_from_viewer(), dtype=np.float64)[:3, 2])
+    cands.append(np.array([0.0, 1.0, 0.0]))
+    for c in cands:
+        f = c - (c @ axis) * axis
+        n = np.linalg.norm(f)
+        if n > 1e-6:
+            return f / n
+    return np.array([1.0, 0.0, 0.0])
+
+
 def default_content(venue):
-    """``(model spec, content_from_world (3, 3), size)`` for a venue (see the module docstring)."""
+    """``(model spec, content_from_world (3, 3), size)`` for a venue (see the module docstring).
+
+    Domes: a 180-degree domemaster looking up the dome axis, the front at the picture's bottom (the
+    front is where a tilted dome leans, else the viewer's forward, else world +Y). Others: an
+    equirectangular panorama looking along world +Y, +Z up.
+    """
     dome = next((s for s in venue.surfaces if s.type == "dome"), None)
     if dome is not None:
-        t = np.radians(float(dome.tilt_deg))
-        rx = np.array([[1, 0, 0], [0, np.cos(t), -np.sin(t)], [0, np.sin(t), np.cos(t)]])
-        # camera X = world +X, Y (picture down) = world +Y (front at the bottom), Z = dome axis
-        return "fisheye:fov=180", rx.T, (2048, 2048)
+        axis = np.asarray(dome.axis(), dtype=np.float64)  # +Z turned by the tilt about world +X
+        down = _front(venue, axis)                     # picture-down (+Y of the content frame)
+        right = np.cross(down, axis)                   # X = Y x Z
+        return "fisheye:fov=180", np.stack([right, down, axis]), (2048, 2048)
     # camera X = world +X, Y (down) = world -Z, Z (forward) = world +Y
     return "equirect", np.array([[1.0, 0, 0], [0, 0, -1.0], [0, 1.0, 0]]), (4096, 2048)
 
