@@ -90,7 +90,7 @@ def viewer_outside_messages(venue, eye) -> list[str]:
     return msgs
 
 
-def compute_maps(venue, bakes, eye=None, *, occlusion: bool = True) -> MapsResult:
+def compute_maps(venue, bakes, eye=None, *, occlusion: bool = True, scene=None) -> MapsResult:
     """Maps of every baked projector for a viewer at ``eye`` (default: the venue's viewer position).
 
     Parameters
@@ -101,14 +101,18 @@ def compute_maps(venue, bakes, eye=None, *, occlusion: bool = True) -> MapsResul
     occlusion : bool
         Also mask points hidden from the eye by another surface (one ray per pixel; the GL pass
         :class:`toolkit.maps.gl_pass.ViewerMapPass` does not do this).
+    scene : TraceScene, optional
+        The surfaces for the occlusion test (``build_trace_scene(venue, with_mirrors=False)``); pass
+        it to reuse it across viewer moves instead of rebuilding it on every call.
     """
     effects = set(venue.effects)
     eye = _eye(venue.viewer.position if eye is None else eye)
     blist = _bake_list(bakes)
     by_name = {p.name: p for p in venue.projectors}
     result = MapsResult(eye=eye, projectors=[], warnings=viewer_outside_messages(venue, eye))
-    scene = None
-    if occlusion:
+    if not occlusion:
+        scene = None
+    elif scene is None:
         from toolkit.bake.scene import build_trace_scene
 
         scene = build_trace_scene(venue, with_mirrors=False)
