@@ -70,7 +70,13 @@ class CoverageLocator:
         self.dv = self._diff(wp, axis=0)
         foot = np.maximum(np.linalg.norm(self.du, axis=-1), np.linalg.norm(self.dv, axis=-1))
         self.footprint = foot
-        self.max_footprint = float(foot[self.hit].max()) if self.rows.size else 0.0
+        # search radius for the k-d tree: the largest footprint, but not beyond 4x the 99.9th
+        # percentile (a few pixels straddling a depth jump would make every search slow)
+        if self.rows.size:
+            fh = foot[self.hit]
+            self.max_footprint = float(min(fh.max(), 4.0 * np.percentile(fh, 99.9)))
+        else:
+            self.max_footprint = 0.0
 
     def _diff(self, wp, axis):
         hit, sid = self.hit, self.surface_id
