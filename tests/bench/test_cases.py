@@ -60,3 +60,19 @@ def test_raster_section_at_toy_size(gl_ctx, tmp_path, monkeypatch):
         # an anti-aliased step must beat the aliased one on edge coverage
         assert by["sphere pstep depth t16"]["edge cov err mean"] < by["sphere bstep depth t16"]["edge cov err mean"]
         assert (tmp_path / "docs" / "img").glob("*.png")
+
+
+def test_projection_sections_at_toy_size(gl_ctx, monkeypatch, tmp_path):
+    from toolkit.bench import cases_projection as cp
+
+    monkeypatch.setattr(cp, "QUICK_SPECS", ("fisheye:fov=180",))
+    cfg = BenchConfig(quick=True, repeat=5, warmup=0, repo=tmp_path)
+    sec = cp.map_generation(gl_ctx, cfg, sizes=((64, 48),))
+    (row,) = sec["rows"]
+    assert row["model"] == "fisheye:fov=180" and row["size"] == "64x48"
+    assert row["max GL–numpy angle (rad)"] < 2e-6 and row["mask disagreement px"] == 0
+    conv = cp.convert_filters(gl_ctx, cfg, src_size=(256, 128), size=(64, 64), acc_size=(32, 32))
+    by = {r["filter"]: r for r in conv["rows"]}
+    assert set(by) == {"nearest", "bilinear", "bicubic", "aa"}
+    # the anti-aliased filter is closer to the supersampled reference than nearest
+    assert by["aa"]["PSNR vs 4x4-supersampled (dB)"] > by["nearest"]["PSNR vs 4x4-supersampled (dB)"]

@@ -29,13 +29,12 @@ def _angle_error(a: np.ndarray, b: np.ndarray, valid: np.ndarray) -> float:
     return float(np.max(np.arctan2(cross, dot)))
 
 
-def map_generation(ctx, cfg) -> dict:
+def map_generation(ctx, cfg, sizes=((1920, 1080), (4096, 4096))) -> dict:
     """Perspective-map generation per model at 1920x1080 and 4096x4096: numpy float64 vs GL float32."""
     from toolkit.projection import parse_model, perspective_map
     from toolkit.projection.gl import gl_perspective_map
 
     specs = QUICK_SPECS if cfg.quick else MAP_SPECS
-    sizes = ((1920, 1080), (4096, 4096))
     rows = []
     for spec in specs:
         model = parse_model(spec)
@@ -71,41 +70,62 @@ def map_generation(ctx, cfg) -> dict:
     }
 
 
-def convert_filters(ctx, cfg) -> dict:
-    """``vstk convert`` filters vs a supersampled reference (equirect -> 180-degree domemaster)."""
-    from toolkit.projection.convert import convert_image
-
-    size = (2048, 2048) if cfg.quick else (4096, 4096)
-    src_size = (4096, 2048) if cfg.quick else (8192, 4096)
+def _test_picture(w: int, h: int) -> np.ndarray:
+    """An equirect picture with detail at every scale: a checkerboard, a chirp and a little noise."""
     rng = np.random.default_rng(7)
-    # A test picture with detail at every scale: a checkerboard of varied frequency plus noise.
-    w, h = src_size
     x = (np.arange(w) + 0.5) / w
     y = (np.arange(h) + 0.5) / h
     xx, yy = np.meshgrid(x, y)
     img = 0.5 + 0.25 * np.sign(np.sin(2 * np.pi * 64 * xx) * np.sin(2 * np.pi * 32 * yy))
     img = img + 0.25 * np.sin(2 * np.pi * (200 * xx ** 2))
-    img = np.clip(img[..., None] * np.array([1.0, 0.8, 0.6]) + 0.02 * rng.standard_normal((h, w, 1)), 0, 1)
-    img = img.astype(np.float32)
+    img = img[..., None] * np.array([1.0, 0.8, 0.6]) + 0.02 * rng.standard_normal((h, w, 1))
+    return np.clip(img, 0, 1).astype(np.float32)
+
+
+def convert_filters(ctx, cfg, src_size=None, size=None, acc_size=None) -> dict:
+    """``vstk convert`` filters: ms per frame at 4096x4096 and error vs a 4x4-supersampled reference."""
+    from toolkit.projection.convert import Resampler
+
     src, dst = "equirect", "fisheye:fov=180"
-    ref = convert_image(img, src, dst, size, filter="aa", supersample=4)
+    src_size = src_size or ((4096, 2048) if cfg.quick else (8192, 4096))
+    size = size or ((2048, 2048) if cfg.quick else (4096, 4096))
+    acc_size = acc_size or ((512, 512) if cfg.quick else (1024, 1024))
+    img = _test_picture(*src_size)
+    # reference at acc_size: bilinear at 4x4 samples per output pixel, box-filtered
+    ss = 4
+    ref_rs = Resampler(src, src_size, dst, (acc_size[0] * ss, acc_size[1] * ss), "bilinear")
+    big = ref_rs.apply(img).astype(np.float64)
+    ref = big.reshape(acc_size[1], ss, acc_size[0], ss, 3).mean(axis=(1, 3))
+    ref_cov = ref_rs.valid.reshape(acc_size[1], ss, acc_size[0], ss).mean(axis=(1, 3))
+    del big
     rows = []
     for filt in ("nearest", "bilinear", "bicubic", "aa"):
-        t = time_it(lambda: convert_image(img, src, dst, size, filter=filt), repeat=cfg.repeat if not cfg.quick else 3,
-                    warmup=1, budget_s=30)
-        out = convert_image(img, src, dst, size, filter=filt)
-        err = out.astype(np.float64) - ref
+        import time as _time
+
+        t0 = _time.perf_counter()
+        rs = Resampler(src, src_size, dst, size, filt)
+        setup_ms = 1e3 * (_time.perf_counter() - t0)
+        t = time_it(lambda: rs.apply(img), repeat=cfg.repeat, warmup=1, budget_s=60)
+        del rs
+        rs_a = Resampler(src, src_size, dst, acc_size, filt)
+        out = rs_a.apply(img).astype(np.float64)
+        m = (ref_cov == 1.0) & rs_a.valid
+        err = out[m] - ref[m]
         mse = float(np.mean(err ** 2))
         rows.append({
             "filter": filt, "ms per frame": t.median_ms, "min–max": f"{t.min_ms:.0f}–{t.max_ms:.0f}",
+            "setup ms (once)": setup_ms,
             "PSNR vs 4x4-supersampled (dB)": 10 * np.log10(1.0 / max(mse, 1e-12)),
             "mean abs error": float(np.mean(np.abs(err))),
         })
     return {
         "id": "convert",
-        "title": f"Picture conversion filters ({src} {src_size[0]}x{src_size[1]} -> {dst} {size[0]}x{size[1]})",
-        "intro": "CPU conversion through the two models (eq. 26). The reference is the anti-aliased filter at 4x4 "
-                 "samples per output pixel; 'aa' alone supersamples by the map's local derivative.",
-        "columns": ["filter", "ms per frame", "min–max", "PSNR vs 4x4-supersampled (dB)", "mean abs error"],
+        "title": f"Picture conversion filters ({src} {src_size[0]}x{src_size[1]} -> {dst})",
+        "intro": f"CPU conversion through the two models (eq. 26, cv2.remap). Time per frame at {size[0]}x{size[1]} "
+                 "with the resampling plan made once ('setup'); accuracy at "
+                 f"{acc_size[0]}x{acc_size[1]} against bilinear sampling at 4x4 samples per output pixel, box-filtered. "
+                 "'aa' supersamples by the map's local derivative.",
+        "columns": ["filter", "ms per frame", "min–max", "setup ms (once)", "PSNR vs 4x4-supersampled (dB)",
+                    "mean abs error"],
         "rows": rows,
     }
