@@ -88,8 +88,10 @@ def test_watertight_closed_mesh_around_the_eye(maker, rng):
     np.testing.assert_array_equal(b.coverage[v], 1.0)
     assert np.all(b.coverage[~v] == 0)
     # pstep, front-to-back accumulation: total coverage 1 everywhere
-    f = rasterize_reference(sc, d, v, EYE, step="pstep", hsr="front-to-back", miter=False)
-    assert np.abs(f.coverage[v] - 1.0).max() <= WATERTIGHT_COVERAGE
+    for hsr in ("front-to-back", "depth"):
+        for miter in (False, True):
+            f = rasterize_reference(sc, d, v, EYE, step="pstep", hsr=hsr, miter=miter)
+            assert np.abs(f.coverage[v] - 1.0).max() <= WATERTIGHT_COVERAGE, (hsr, miter)
     # pstep, summed: 1 wherever only edges (no vertex) are within reach: pstep(g) + pstep(-g) = 1
     # (on the icosphere: a random hull has sub-pixel slivers, where min() of two ramps is not 1)
     if maker != "ico":
