@@ -16,10 +16,12 @@ import numpy as np
 
 
 MARGIN_PX = 3.5  # ramp margin around a cap, in pixels (pstep's half pixel and the no-miter guard of 3)
+MARGIN_MITER_PX = 1.5  # with the miter test every mask ends half a pixel outside the cap
 
 
-def tile_cones(dirs: np.ndarray, valid: np.ndarray, tile: int, dgx: np.ndarray, dgy: np.ndarray) -> np.ndarray:
-    """Bounding cones of the map's tiles, widened by ``MARGIN_PX`` of the tile's largest pixel angle.
+def tile_cones(dirs: np.ndarray, valid: np.ndarray, tile: int, dgx: np.ndarray, dgy: np.ndarray,
+               margin_px: float = MARGIN_PX) -> np.ndarray:
+    """Bounding cones of the map's tiles, widened by ``margin_px`` of the tile's largest pixel angle.
 
     Parameters
     ----------
@@ -53,7 +55,7 @@ def tile_cones(dirs: np.ndarray, valid: np.ndarray, tile: int, dgx: np.ndarray, 
     axis = s / np.where(ls > 0, ls, 1.0)[..., None]
     cosang = np.where(v, np.einsum("abkc,abc->abk", g, axis), 1.0)
     pmax = np.where(v, pa, 0.0).max(axis=2)
-    ang = np.arccos(np.clip(cosang.min(axis=2), -1.0, 1.0)) + 1e-6 + MARGIN_PX * pmax
+    ang = np.arccos(np.clip(cosang.min(axis=2), -1.0, 1.0)) + 1e-6 + margin_px * pmax
     spread = (ls <= 1e-6 * np.maximum(cnt, 1)) | (ang >= np.pi / 2)
     ang = np.where(spread, np.pi, ang)
     ang = np.where(cnt == 0, -1.0, ang)

@@ -1,8 +1,9 @@
-"""The GL rasterizer: moderngl compute shaders with three-level tile binning.
+"""The GL rasterizer: moderngl compute shaders with hierarchical tile binning.
 
 Per map (once, :class:`Rasterizer`): the directions are uploaded, ``map_prep.comp`` computes the
-derivative textures and gpstep's delta on the GPU, and the bounding cones of the tiles of three
-levels (fine: ``tile`` px, mid: ``tile * coarse``, coarse: ``tile * coarse**2``) are computed in numpy.
+derivative textures and gpstep's delta on the GPU, and the bounding cones of the tiles of every
+binning level (fine: ``tile`` px, then ``coarse`` times larger up to >= 128 px) are computed in numpy,
+for two ramp margins (1.5 px with the miter test, 3.5 px without).
 
 Per frame (:meth:`Rasterizer.render`):
 
@@ -10,7 +11,7 @@ Per frame (:meth:`Rasterizer.render`):
    subtracted in float64, triangles oriented, sorted front to back), packed to float32;
 2. coarse binning in numpy (:func:`toolkit.raster.binning.coarse_lists`): ordered per-coarse-tile
    lists of the primitives whose bounding cap meets the tile's cone;
-3. ``bin_refine.comp`` twice (coarse -> mid -> fine): one invocation per child tile filters its
+3. ``bin_refine.comp`` once per finer level: one invocation per child tile filters its
    parent's list, order preserved, no atomics or barriers;
 4. ``raster.comp``: one invocation per pixel, one workgroup per fine tile, evaluates only the
    primitives of its tile's list, so the cost follows the covered pixels (front-to-back mode stops a
@@ -29,7 +30,7 @@ import numpy as np
 
 from toolkit.errors import InputError
 from toolkit.gl import load_shader
-from toolkit.raster.binning import coarse_lists, prim_bins, tile_cones
+from toolkit.raster.binning import MARGIN_MITER_PX, MARGIN_PX, coarse_lists, prim_bins, tile_cones
 from toolkit.raster.primitives import FLAG_BUMP, FLAG_NORMAL, FLAG_TEXTURE, LINE, PARTICLE, TRI, build_primitives
 from toolkit.raster.reference import check_options
 from toolkit.raster.result import RasterResult
@@ -110,8 +111,8 @@ class Rasterizer:
     tile : int
         Fine tile size in pixels (8 or 16; a workgroup has ``tile * tile`` invocations).
     coarse : int
-        Refinement factor between the three binning levels along each axis: fine tiles of ``tile``
-        pixels, mid tiles of ``tile * coarse``, coarse tiles of ``tile * coarse**2`` (binned in numpy).
+        Refinement factor between the binning levels along each axis: fine tiles of ``tile`` pixels,
+        then ``tile * coarse``, ... up to the first level of >= 128 px (binned in numpy).
     delta_kind : {"grad", "eq3a"}
         Definition of gpstep's delta texture (see :func:`toolkit.raster.steps.delta_texture`); the
         default ``"grad"`` matches :func:`toolkit.raster.rasterize_reference`.
@@ -144,21 +145,28 @@ class Rasterizer:
         prep.release()
         dgx, dgy = map_derivatives(dirs, valid)
         self.pixel_angle = float(np.sqrt(np.maximum((dgx ** 2).sum(-1), (dgy ** 2).sum(-1))).max())
-        # three levels: fine tiles (tile px), mid tiles (tile * coarse px), coarse tiles (tile * coarse^2 px)
+        # binning levels: fine tiles of `tile` px, then `coarse` times larger until >= 128 px; the
+        # top level is binned in numpy, the others on the GPU. Cones for both ramp margins.
         self.levels = []
-        for k in range(3):
-            cones = tile_cones(dirs, valid, tile * coarse ** k, dgx, dgy)
-            self.levels.append({"ny": cones.shape[0], "nx": cones.shape[1], "n": cones.shape[0] * cones.shape[1],
-                                "cones": cones.reshape(-1, 2, 4),
-                                "buf": ctx.buffer(cones.astype(np.float32).tobytes())})
+        px = tile
+        while True:
+            lv = {"px": px}
+            for miter, margin in ((True, MARGIN_MITER_PX), (False, MARGIN_PX)):
+                cones = tile_cones(dirs, valid, px, dgx, dgy, margin)
+                lv["ny"], lv["nx"] = cones.shape[:2]
+                lv[("cones", miter)] = cones.reshape(-1, 2, 4)
+                lv[("buf", miter)] = ctx.buffer(cones.astype(np.float32).tobytes())
+            lv["n"] = lv["ny"] * lv["nx"]
+            self.levels.append(lv)
+            if px >= 128 or (lv["nx"] == 1 and lv["ny"] == 1):
+                break
+            px *= coarse
         self.tiles_y, self.tiles_x = self.levels[0]["ny"], self.levels[0]["nx"]
         self.n_tiles = self.levels[0]["n"]
-        self.coarse_cones = self.levels[2]["cones"]
-        for k in (0, 1):  # parent (coarser level) of every tile
+        for k in range(len(self.levels) - 1):  # parent (coarser level) of every tile
             lv, up = self.levels[k], self.levels[k + 1]
             ty, tx = np.divmod(np.arange(lv["n"]), lv["nx"])
             lv["parent"] = (ty // coarse) * up["nx"] + tx // coarse
-        self.tile_buf = self.levels[0]["buf"]
         self.out_buf = ctx.buffer(reserve=self.H * self.W * 32)
         self.nrm_buf = ctx.buffer(reserve=self.H * self.W * 16)
         self._bufs: dict = {}
@@ -215,26 +223,25 @@ class Rasterizer:
         lights = pack_lights(scene.lights, eye)
         tb = time.perf_counter()
         bins = prim_bins(prims, self.pixel_angle)
-        coff, clist = coarse_lists(self.coarse_cones, prims.cap[:, :3], bins)
+        top = self.levels[-1]
+        coff, clist = coarse_lists(top[("cones", bool(miter))], prims.cap[:, :3], bins)
         ccount = np.diff(coff).astype(np.int64)
-        crec = np.stack([coff[:-1], ccount], axis=1).astype(np.int32)
-        # capacities: a tile's list is at most its coarse ancestor's
-        mid, fin = self.levels[1], self.levels[0]
-        cap_m = ccount[mid["parent"]]
-        cap_f = cap_m[fin["parent"]]
-        mrec = np.zeros((mid["n"], 2), np.int32)
-        mrec[1:, 0] = np.cumsum(cap_m)[:-1]
-        frec = np.zeros((fin["n"], 2), np.int32)
-        frec[1:, 0] = np.cumsum(cap_f)[:-1]
+        recs = [np.stack([coff[:-1], ccount], axis=1).astype(np.int32)]
+        caps = [ccount]
+        for lv in self.levels[-2::-1]:  # capacities: a tile's list is at most its top-level ancestor's
+            cap = caps[-1][lv["parent"]]
+            rec_ = np.zeros((lv["n"], 2), np.int32)
+            rec_[1:, 0] = np.cumsum(cap)[:-1]
+            caps.append(cap)
+            recs.append(rec_)
         t1 = time.perf_counter()
         prim_buf = self._buffer("prims", rec)
         pbin_buf = self._buffer("pbin", bins.astype(np.float32))
-        clist_buf = self._buffer("clist", clist)
-        crec_buf = self._buffer("crec", crec)
-        mrec_buf = self._buffer("mrec", mrec)
-        frec_buf = self._buffer("frec", frec)
-        mlist_buf = self._reserve("mlist", 4 * max(int(cap_m.sum()), 1))
-        flist_buf = self._reserve("flist", 4 * max(int(cap_f.sum()), 1))
+        list_bufs = [self._buffer("list0", clist)]
+        rec_bufs = [self._buffer("rec0", recs[0])]
+        for k in range(1, len(recs)):
+            rec_bufs.append(self._buffer(f"rec{k}", recs[k]))
+            list_bufs.append(self._reserve(f"list{k}", 4 * max(int(caps[k].sum()), 1)))
         mat_buf = self._buffer("mats", mats)
         tex_buf = self._buffer("tex", texdata)
         light_buf = self._buffer("lights", lights)
@@ -250,19 +257,23 @@ class Rasterizer:
                         "HAS_PARTICLE": int(PARTICLE in kinds), "NEED_TEX": int(bool(fl & FLAG_TEXTURE)),
                         "NEED_NORMAL": int(bool(fl & FLAG_NORMAL)), "NEED_BUMP": int(bool(fl & FLAG_BUMP))})
         binp = self._program("raster/bin_refine.comp", {})
-        for child, parent, plist, prec, clst, crc in ((mid, self.levels[2], clist_buf, crec_buf, mlist_buf, mrec_buf),
-                                                      (fin, mid, mlist_buf, mrec_buf, flist_buf, frec_buf)):
-            child["buf"].bind_to_storage_buffer(3)
-            plist.bind_to_storage_buffer(5)
-            prec.bind_to_storage_buffer(6)
-            clst.bind_to_storage_buffer(12)
-            crc.bind_to_storage_buffer(13)
+        chain = self.levels[::-1]
+        for k in range(1, len(chain)):
+            child, parent = chain[k], chain[k - 1]
+            child[("buf", bool(miter))].bind_to_storage_buffer(3)
+            list_bufs[k - 1].bind_to_storage_buffer(5)
+            rec_bufs[k - 1].bind_to_storage_buffer(6)
+            list_bufs[k].bind_to_storage_buffer(12)
+            rec_bufs[k].bind_to_storage_buffer(13)
             _set(binp, "n_child", child["n"])
             _set(binp, "child_x", child["nx"])
             _set(binp, "parent_x", parent["nx"])
             _set(binp, "factor", self.coarse)
             binp.run(-(-child["n"] // 64))
             ctx.memory_barrier()
+        if len(chain) == 1:
+            list_bufs[0].bind_to_storage_buffer(12)
+            rec_bufs[0].bind_to_storage_buffer(13)
         rast = self._program("raster/raster.comp", defines)
         _set(rast, "size", (self.W, self.H))
         _set(rast, "tiles_x", self.tiles_x)
@@ -296,8 +307,8 @@ class Rasterizer:
                             timings_ms=timings)
 
     def release(self) -> None:
-        for b in [self.map_buf, self.deriv_buf, self.out_buf, self.nrm_buf, *[lv["buf"] for lv in self.levels],
-                  *self._bufs.values()]:
+        for b in [self.map_buf, self.deriv_buf, self.out_buf, self.nrm_buf,
+                  *[lv[("buf", m)] for lv in self.levels for m in (True, False)], *self._bufs.values()]:
             b.release()
         for p in self._programs.values():
             p.release()
