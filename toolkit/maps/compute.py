@@ -119,6 +119,7 @@ def compute_maps(venue, bakes, eye=None, *, occlusion: bool = True, scene=None) 
     b_reason = brightness_reason(venue)
     if b_reason:
         result.skipped["brightness"] = b_reason
+    pending = []  # (maps, own mask q / q_max, lumens, own q_max): normalized together below
     for b in blist:
         dirs, valid = viewer_map(b.world_position, b.hit, eye, normals=b.surface_normal)
         if scene is not None and valid.any():
@@ -141,11 +142,21 @@ def compute_maps(venue, bakes, eye=None, *, occlusion: bool = True, scene=None) 
             if proj is not None and getattr(proj.lens, "type", "") == "pinhole":
                 k = proj.lens.camera_matrix(tuple(proj.resolution))
                 principal = (k[0, 2], k[1, 2])
-            pm.brightness, _ = brightness_mask(
+            lumens = float(proj.brightness.lumens) if proj is not None else 1.0
+            own, q_max = brightness_mask(
                 b.path_length, b.hit,
                 cos_incidence=b.cos_incidence if "incidence" in effects else None,
                 inverse_square="inverse_square" in effects, vignetting=vig, principal_point=principal)
+            pending.append((pm, own, lumens, q_max))
         result.projectors.append(pm)
+    # One normalizer for all projectors: projector i delivers lumens_i / q_i, so the gain
+    # q_i / (lumens_i Q) with Q = max_j max(q_j / lumens_j) makes every lit point equally bright
+    # (the dimmest point of the dimmest projector gets 1), and blend weights that sum to 1 stay
+    # uniform across overlaps.
+    if pending:
+        q_common = max(q / lm for _, _, lm, q in pending)
+        for pm, own, lumens, q_max in pending:
+            pm.brightness = own * ((q_max / lumens) / q_common)  # exactly 1 for the dimmest projector
     reason = blend_reason(venue)
     if reason is None:
         gamma = venue.blend.gamma if venue.blend is not None else 2.2

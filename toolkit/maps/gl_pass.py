@@ -36,6 +36,9 @@ class ViewerMapPass:
     inverse_square : bool; vignetting : float in [0, 1]; principal_point : (cx, cy) pixels
     rotation : (3, 3) float, optional -- W' of eq. 34a
     mode : "fragment" (default) | "compute" -- see :data:`MODES`; both give the same result
+    q_max : float, optional -- the brightness normalizer; default: this projector's own maximum. A
+        multi-projector venue passes the common one (``q_common * lumens`` of ``compute_maps``) so
+        all projectors are compensated to the same level.
 
     ``update`` recomputes both outputs; the brightness does not depend on the eye (its
     values never change between updates), so a caller may read it once.
@@ -44,7 +47,7 @@ class ViewerMapPass:
     def __init__(self, ctx, world_position, valid, *, normals=None, path_length=None, cos_incidence=None,
                  inverse_square: bool = True, vignetting: float = 0.0, principal_point=None,
                  min_cos: float = MIN_COS, rotation=None, local_size: tuple[int, int] = LOCAL_SIZE,
-                 mode: str = "fragment"):
+                 mode: str = "fragment", q_max: float | None = None):
         if mode not in MODES:
             raise InputError(f"ViewerMapPass mode {mode!r}: allowed {', '.join(MODES)}")
         wp = np.asarray(world_position, dtype=np.float64)
@@ -56,7 +59,8 @@ class ViewerMapPass:
         path = np.zeros((h, w)) if path_length is None else np.asarray(path_length, dtype=np.float64)
         # q_max does not depend on the eye: the float64 reference computes it once
         _, self.q_max = brightness_mask(path, ok, cos_incidence=cos_incidence, inverse_square=inverse_square,
-                                        vignetting=vignetting, principal_point=principal_point, min_cos=min_cos)
+                                        vignetting=vignetting, principal_point=principal_point, min_cos=min_cos,
+                                        q_max=q_max)
         # two RGBA32F inputs (two fetches a pixel): (S.xyz, L) with L > 0 exactly where lit (1 when
         # there is no path term), and (n.xyz, cos)
         lw = np.where(ok, np.maximum(path, 1e-20) if inverse_square else 1.0, 0.0)

@@ -8,6 +8,7 @@ code (the two meet only in the result):
 
 * ``inverse_square``: irradiance falls off as ``1 / d^2`` along the full path (through the mirror);
 * ``incidence``: times the cosine of the incidence angle at S;
+* always: a projector's light scales with its ``brightness.lumens``;
 * ``vignetting``: the projector's output falls off as ``1 - v rho^2`` (``rho``: distance from the
   principal point in half-diagonals; ``v`` the projector's ``brightness.vignetting``).
 
@@ -43,7 +44,7 @@ def _remap(img: np.ndarray, u: np.ndarray, v: np.ndarray) -> np.ndarray:
 def projector_falloff(venue, projector, bake, u, v) -> np.ndarray:
     """Relative light a projector delivers at picture coords ``(u, v)`` onto the surface point there."""
     effects = set(venue.effects)
-    gain = np.ones(len(u))
+    gain = np.full(len(u), float(projector.brightness.lumens))
     if "inverse_square" in effects:
         d = _remap(bake.path_length, u, v)
         gain = gain / np.maximum(d, 1e-6) ** 2
@@ -89,8 +90,8 @@ def simulate_view(venue, bakes, frames, eye, view_dirs: np.ndarray, view_valid: 
         f = frame_by.get(b.name)
         if f is None:
             continue
-        loc = CoverageLocator(b.world_position, b.hit, b.surface_id)
-        u, v, found = loc.locate(pts, sid)
+        loc = CoverageLocator(b.world_position, b.hit, b.surface_id, normals=b.surface_normal)
+        u, v, found = loc.locate(pts, sid, normals=tr.normal[hit])
         if not found.any():
             continue
         uu, vv = u[found], v[found]
