@@ -35,91 +35,122 @@
 #define FLAG_BUMP 4
 layout(std430, binding = 2) readonly buffer Prims { vec4 prim[]; };
 
-// mask in [0, 1]; inside: the pixel centre passes every test; r: distance; bary: (b_A, b_B, b_C)
-float vs_fragment(int p, vec3 G, vec3 dx, vec3 dy, float delta, out bool inside, out float r, out vec3 bary) {
+// The cap test, scaled by 1/sin(cap radius): about the angular distance to the rim (for gpstep).
+void vs_cap_test(int b, vec3 G, vec3 dx, vec3 dy, out vec4 q0, out float gc, out float gcx, out float gcy) {
+    q0 = prim[b];
+    float inv_s = 1.0 / max(prim[b + 7].w, 1e-12);  // sin of the cap radius, from float64
+    gc = (dot(G, q0.xyz) - q0.w) * inv_s;
+    gcx = dot(dx, q0.xyz) * inv_s;
+    gcy = dot(dy, q0.xyz) * inv_s;
+}
+
+// Each returns the mask in [0, 1]; inside: the pixel centre passes every test; r: distance;
+// bary: (b_A, b_B, b_C) (triangles).
+float vs_frag_tri(int p, vec3 G, vec3 dx, vec3 dy, float delta, out bool inside, out float r, out vec3 bary) {
     int b = p * PRIM_NQ;
-    vec4 q0 = prim[b];
+    vec4 q0;
+    float gc, gcx, gcy;
+    vs_cap_test(b, G, dx, dy, q0, gc, gcx, gcy);
     inside = false;
     r = 0.0;
     bary = vec3(0.0);
-    // cap test scaled by 1/sin(cap radius): about the angular distance to the rim (for gpstep)
-    float inv_s = 1.0 / max(prim[b + 7].w, 1e-12);  // sin of the cap radius, from float64
-    float gc = (dot(G, q0.xyz) - q0.w) * inv_s;
-    float gcx = dot(dx, q0.xyz) * inv_s, gcy = dot(dy, q0.xyz) * inv_s;
-    vec4 q4 = prim[b + 4];
-    int kind = int(q4.w);
-#if HAS_TRI
-    if (kind == 0) {
 #if MITER
-        float m = vs_edge_step(gc, gcx, gcy, delta, true);
-        if (m <= 0.0) return 0.0;
+    float m = vs_edge_step(gc, gcx, gcy, delta, true);
+    if (m <= 0.0) return 0.0;
 #else
-        if (gc < -GUARD_PX * sqrt(gcx * gcx + gcy * gcy)) return 0.0;
-        float m = 1.0;
+    if (gc < -GUARD_PX * sqrt(gcx * gcx + gcy * gcy)) return 0.0;
+    float m = 1.0;
 #endif
-        vec4 q1 = prim[b + 1], q2 = prim[b + 2], q3 = prim[b + 3];
-        float g1 = dot(G, q1.xyz), g2 = dot(G, q2.xyz), g3 = dot(G, q3.xyz);
-        m = min(m, vs_edge_step(g1, dot(dx, q1.xyz), dot(dy, q1.xyz), delta, vs_tie_break(q1.xyz)));
-        m = min(m, vs_edge_step(g2, dot(dx, q2.xyz), dot(dy, q2.xyz), delta, vs_tie_break(q2.xyz)));
-        m = min(m, vs_edge_step(g3, dot(dx, q3.xyz), dot(dy, q3.xyz), delta, vs_tie_break(q3.xyz)));
-        if (m <= 0.0) return 0.0;
-        inside = g1 >= 0.0 && g2 >= 0.0 && g3 >= 0.0;
-        vec3 e = vec3(g1 * q1.w, g2 * q2.w, g3 * q3.w);
-        float se = e.x + e.y + e.z;
-        r = se > 0.0 ? q4.x / se : q4.z;
-        r = clamp(r, q4.y, q4.z);
-        vec3 bb = max(vec3(e.y, e.z, e.x), vec3(0.0));
-        float sb = bb.x + bb.y + bb.z;
-        bary = sb > 0.0 ? bb / sb : vec3(1.0 / 3.0);
-        return m;
-    }
-#endif
-    vec4 q5 = prim[b + 5];
-#if HAS_LINE
-    if (kind == 1) {
-        vec4 q1 = prim[b + 1];
-        float g = dot(G, q1.xyz);
-        float gx = dot(dx, q1.xyz), gy = dot(dy, q1.xyz);
-        float half_w = 0.5 * q5.y;
+    vec4 q1 = prim[b + 1], q2 = prim[b + 2], q3 = prim[b + 3], q4 = prim[b + 4];
+    float g1 = dot(G, q1.xyz), g2 = dot(G, q2.xyz), g3 = dot(G, q3.xyz);
+    m = min(m, vs_edge_step(g1, dot(dx, q1.xyz), dot(dy, q1.xyz), delta, vs_tie_break(q1.xyz)));
+    m = min(m, vs_edge_step(g2, dot(dx, q2.xyz), dot(dy, q2.xyz), delta, vs_tie_break(q2.xyz)));
+    m = min(m, vs_edge_step(g3, dot(dx, q3.xyz), dot(dy, q3.xyz), delta, vs_tie_break(q3.xyz)));
+    if (m <= 0.0) return 0.0;
+    inside = g1 >= 0.0 && g2 >= 0.0 && g3 >= 0.0;
+    vec3 e = vec3(g1 * q1.w, g2 * q2.w, g3 * q3.w);
+    float se = e.x + e.y + e.z;
+    r = se > 0.0 ? q4.x / se : q4.z;
+    r = clamp(r, q4.y, q4.z);
+    vec3 bb = max(vec3(e.y, e.z, e.x), vec3(0.0));
+    float sb = bb.x + bb.y + bb.z;
+    bary = sb > 0.0 ? bb / sb : vec3(1.0 / 3.0);
+    return m;
+}
+
+float vs_frag_line(int p, vec3 G, vec3 dx, vec3 dy, float delta, out bool inside, out float r, out vec3 bary) {
+    int b = p * PRIM_NQ;
+    vec4 q0;
+    float gc, gcx, gcy;
+    vs_cap_test(b, G, dx, dy, q0, gc, gcx, gcy);
+    inside = false;
+    r = 0.0;
+    bary = vec3(0.0);
+    vec4 q1 = prim[b + 1], q4 = prim[b + 4], q5 = prim[b + 5];
+    float g = dot(G, q1.xyz);
+    float gx = dot(dx, q1.xyz), gy = dot(dy, q1.xyz);
+    float half_w = 0.5 * q5.y;
 #if STEP == 2
-        float w = delta > 0.0 ? 1.0 / delta : 0.0;
+    float w = delta > 0.0 ? 1.0 / delta : 0.0;
 #else
-        float w = vs_ramp_width(gx, gy);
+    float w = vs_ramp_width(gx, gy);
 #endif
-        float d = w > 0.0 ? abs(g) / w : 1e30;
+    float d = w > 0.0 ? abs(g) / w : 1e30;
 #if STEP == 0
-        float prof = d < half_w ? 1.0 : 0.0;
+    float prof = d < half_w ? 1.0 : 0.0;
 #else
-        float prof = clamp(half_w + 0.5 - d, 0.0, 1.0);
+    float prof = clamp(half_w + 0.5 - d, 0.0, 1.0);
 #endif
-        float seg = vs_edge_step(gc, gcx, gcy, delta, true);
-        float m = min(prof, seg);
-        if (m <= 0.0) return 0.0;
-        inside = d <= half_w && gc >= 0.0;
-        vec3 A = prim[b + 6].xyz, B = prim[b + 7].xyz;
-        vec3 Gp = G - g * q1.xyz;
-        float den = dot(cross(Gp, B - A), q1.xyz);
-        r = den > 0.0 ? q1.w / den : q4.z;
-        r = clamp(r, q4.y, q4.z);
-        return m;
-    }
-#endif
-#if HAS_PARTICLE
-    // particle
+    float seg = vs_edge_step(gc, gcx, gcy, delta, true);
+    float m = min(prof, seg);
+    if (m <= 0.0) return 0.0;
+    inside = d <= half_w && gc >= 0.0;
+    vec3 A = prim[b + 6].xyz, B = prim[b + 7].xyz;
+    vec3 Gp = G - g * q1.xyz;
+    float den = dot(cross(Gp, B - A), q1.xyz);
+    r = den > 0.0 ? q1.w / den : q4.z;
+    r = clamp(r, q4.y, q4.z);
+    return m;
+}
+
+float vs_frag_particle(int p, vec3 G, vec3 dx, vec3 dy, float delta, out bool inside, out float r, out vec3 bary) {
+    int b = p * PRIM_NQ;
+    vec4 q0;
+    float gc, gcx, gcy;
+    vs_cap_test(b, G, dx, dy, q0, gc, gcx, gcy);
+    inside = false;
+    r = 0.0;
+    bary = vec3(0.0);
     bool eye_in = q0.w <= -1.0;
     float m = eye_in ? 1.0 : vs_edge_step(gc, gcx, gcy, delta, true);
     if (m <= 0.0) return 0.0;
     inside = eye_in || gc >= 0.0;
+    vec4 q4 = prim[b + 4];
     vec3 P = prim[b + 6].xyz;
-    float rad = q5.z;
+    float rad = prim[b + 5].z;
     float gp = dot(G, P);
     float disc = max(gp * gp - dot(P, P) + rad * rad, 0.0);
     r = eye_in ? gp + sqrt(disc) : gp - sqrt(disc);
     r = clamp(r, q4.y, q4.z);
     return m;
-#else
-    return 0.0;
+}
+
+// any kind (compiled-out kinds are absent from the scene)
+float vs_fragment(int p, vec3 G, vec3 dx, vec3 dy, float delta, out bool inside, out float r, out vec3 bary) {
+    int kind = int(prim[p * PRIM_NQ + 4].w);
+    inside = false;
+    r = 0.0;
+    bary = vec3(0.0);
+#if HAS_TRI
+    if (kind == 0) return vs_frag_tri(p, G, dx, dy, delta, inside, r, bary);
 #endif
+#if HAS_LINE
+    if (kind == 1) return vs_frag_line(p, G, dx, dy, delta, inside, r, bary);
+#endif
+#if HAS_PARTICLE
+    if (kind == 2) return vs_frag_particle(p, G, dx, dy, delta, inside, r, bary);
+#endif
+    return 0.0;
 }
 
 // colour (base, before per-pixel lighting) and normal of a fragment; only what the flags ask for

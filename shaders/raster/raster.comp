@@ -18,6 +18,34 @@ layout(std430, binding = 7) writeonly buffer Out { vec4 outbuf[]; };      // (rg
 layout(std430, binding = 8) writeonly buffer OutN { vec4 outnrm[]; };     // (normal, 0)
 uniform ivec2 size;
 uniform int tiles_x;
+uniform int first_line;      // primitive index ranges by kind (depth and sum modes sort by kind)
+uniform int first_particle;
+
+// first position in flist[a, b) (ascending) holding a value >= v
+int vs_lower_bound(int a, int b, int v) {
+    while (a < b) {
+        int mid = (a + b) / 2;
+        if (flist[mid] < v) a = mid + 1; else b = mid;
+    }
+    return a;
+}
+
+#if HSR == 0
+#define VS_UPDATE \
+    if (m > 0.0) { \
+        msum += m; \
+        if (ins && r < best_in_r) { best_in_r = r; best_in = q; best_in_b = bary; } \
+        if (r < best_any_r) { best_any_r = r; best_any = q; best_any_b = bary; } \
+    }
+#elif HSR == 2
+#define VS_UPDATE \
+    if (m > 0.0) { \
+        vec3 c, n; \
+        vs_fragment_attrs(q, G, r, bary, c, n); \
+        mb += m; cacc += m * c; nacc += m * n; racc += m * r; \
+        if (m > best_w) { best_w = m; best = q; best_b = bary; } \
+    }
+#endif
 
 void main() {
     ivec2 tcoord = ivec2(gl_WorkGroupID.xy);
@@ -42,6 +70,8 @@ void main() {
         vec3 cacc = vec3(0.0), nacc = vec3(0.0), best_b = vec3(0.0);
         int best = -1;
 #endif
+#if HSR == 1
+        // front to back: one loop in the global (distance) order
         for (int k = fl.x; k < fl.x + fl.y; ++k) {
             int q = flist[k];
             bool ins;
@@ -49,16 +79,7 @@ void main() {
             vec3 bary;
             float m = vs_fragment(q, G, d0.xyz, d1.xyz, d0.w, ins, r, bary);
             if (m <= 0.0) continue;
-#if HSR == 0
-            msum += m;
-            if (ins && r < best_in_r) { best_in_r = r; best_in = q; best_in_b = bary; }
-            if (r < best_any_r) { best_any_r = r; best_any = q; best_any_b = bary; }
-#else
-#if HSR == 1
             float w = min(m, 1.0 - mb);
-#else
-            float w = m;
-#endif
             if (w <= 0.0) continue;
             vec3 c, n;
             vs_fragment_attrs(q, G, r, bary, c, n);
@@ -67,11 +88,44 @@ void main() {
             nacc += w * n;
             racc += w * r;
             if (w > best_w) { best_w = w; best = q; best_b = bary; }
-#if HSR == 1
             if (mb >= 1.0) break;
-#endif
-#endif
         }
+#else
+        // depth / sum: the primitives are sorted by kind, so each kind gets its own loop (a GPU
+        // without divergent branches pays for every kind's code in a mixed loop)
+        int k_line = vs_lower_bound(fl.x, fl.x + fl.y, first_line);
+        int k_part = vs_lower_bound(k_line, fl.x + fl.y, first_particle);
+#if HAS_TRI
+        for (int k = fl.x; k < k_line; ++k) {
+            int q = flist[k];
+            bool ins;
+            float r;
+            vec3 bary;
+            float m = vs_frag_tri(q, G, d0.xyz, d1.xyz, d0.w, ins, r, bary);
+            VS_UPDATE
+        }
+#endif
+#if HAS_LINE
+        for (int k = k_line; k < k_part; ++k) {
+            int q = flist[k];
+            bool ins;
+            float r;
+            vec3 bary;
+            float m = vs_frag_line(q, G, d0.xyz, d1.xyz, d0.w, ins, r, bary);
+            VS_UPDATE
+        }
+#endif
+#if HAS_PARTICLE
+        for (int k = k_part; k < fl.x + fl.y; ++k) {
+            int q = flist[k];
+            bool ins;
+            float r;
+            vec3 bary;
+            float m = vs_frag_particle(q, G, d0.xyz, d1.xyz, d0.w, ins, r, bary);
+            VS_UPDATE
+        }
+#endif
+#endif
 #if HSR == 0
         bool have_in = best_in >= 0;
         int win = have_in ? best_in : best_any;

@@ -216,7 +216,7 @@ class Rasterizer:
         ctx = self.ctx
         t0 = time.perf_counter()
         eye = np.asarray(eye, dtype=np.float64).reshape(3)
-        prims = build_primitives(scene, eye, cull_back=cull_back)
+        prims = build_primitives(scene, eye, cull_back=cull_back, by_kind=hsr != "front-to-back")
         P = len(prims)
         rec = pack_primitives(prims)
         mats, texdata = pack_materials(scene.materials)
@@ -277,6 +277,8 @@ class Rasterizer:
         rast = self._program("raster/raster.comp", defines)
         _set(rast, "size", (self.W, self.H))
         _set(rast, "tiles_x", self.tiles_x)
+        _set(rast, "first_line", int(np.searchsorted(prims.kind, LINE)) if hsr != "front-to-back" else 0)
+        _set(rast, "first_particle", int(np.searchsorted(prims.kind, PARTICLE)) if hsr != "front-to-back" else 0)
         rast.run(self.tiles_x, self.tiles_y)
         ctx.memory_barrier()
         if any(m.shading == "phong" for m in scene.materials):

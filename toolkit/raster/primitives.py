@@ -167,8 +167,10 @@ def _tangents(pos, uv):
     return np.stack([pu, pv], axis=1)
 
 
-def build_primitives(scene, eye, *, cull_back: bool = False) -> Primitives:
-    """All primitives of ``scene`` seen from ``eye (3,)`` world metres, sorted front to back.
+def build_primitives(scene, eye, *, cull_back: bool = False, by_kind: bool = False) -> Primitives:
+    """All primitives of ``scene`` seen from ``eye (3,)`` world metres, sorted front to back
+    (``by_kind``: by kind first — triangles, lines, particles — then front to back; the depth and
+    sum modes use this order so that the GL path can loop over each kind separately).
 
     Flat and Gouraud materials are lit here (per face / per vertex, numpy :func:`toolkit.shading.shade`);
     Phong materials get the ``FLAG_NORMAL`` flag and are lit per pixel. Unlit materials carry no normals.
@@ -233,7 +235,8 @@ def build_primitives(scene, eye, *, cull_back: bool = False) -> Primitives:
     prims = parts[0] if len(parts) == 1 else Primitives.concat(parts)
     if len(parts) == 1 and np.all(prims.key[1:] >= prims.key[:-1]):
         return prims
-    return prims.take(np.argsort(prims.key, kind="stable"))
+    order = np.lexsort((prims.key, prims.kind)) if by_kind else np.argsort(prims.key, kind="stable")
+    return prims.take(order)
 
 
 def _setup_lines(lines, eye) -> Primitives:

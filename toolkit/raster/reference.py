@@ -92,7 +92,7 @@ def rasterize_reference(scene, dirs, valid, eye, *, step: str = "pstep", hsr: st
     if delta is None:
         delta = delta_texture(dirs, valid, kind="grad")
     if prims is None:
-        prims = build_primitives(scene, eye, cull_back=cull_back)
+        prims = build_primitives(scene, eye, cull_back=cull_back, by_kind=hsr != "front-to-back")
     vidx = np.flatnonzero(valid.ravel())
     Gf = dirs.reshape(-1, 3)[vidx]
     px_ang = np.sqrt(np.maximum(np.sum(dgx ** 2, -1), np.sum(dgy ** 2, -1))).ravel()[vidx]
