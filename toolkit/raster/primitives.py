@@ -76,6 +76,18 @@ class Primitives:
                              for f in dataclasses.fields(Primitives)})
 
 
+def _cross(a, b):
+    """Row-wise cross product of ``(n, 3)`` arrays (faster than ``np.cross``; ``_cross(b, a)`` is
+    exactly ``-_cross(a, b)`` since each component is one difference of two products)."""
+    a0, a1, a2 = a[:, 0], a[:, 1], a[:, 2]
+    b0, b1, b2 = b[:, 0], b[:, 1], b[:, 2]
+    out = np.empty(a.shape, dtype=np.result_type(a, b))
+    out[:, 0] = a1 * b2 - a2 * b1
+    out[:, 1] = a2 * b0 - a0 * b2
+    out[:, 2] = a0 * b1 - a1 * b0
+    return out
+
+
 def _norm(v):
     return np.sqrt(np.einsum("...i,...i->...", v, v))
 
@@ -125,7 +137,7 @@ def setup_triangles(A, B, C, *, cull_back: bool = False) -> tuple[dict, np.ndarr
     a_hat, la = _unit(A)
     b_hat, lb = _unit(B)
     c_hat, lc = _unit(C)
-    det_hat = np.einsum("ij,ij->i", a_hat, np.cross(b_hat, c_hat))
+    det_hat = np.einsum("ij,ij->i", a_hat, _cross(b_hat, c_hat))
     flipped = det_hat < 0
     keep = (la > 0) & (lb > 0) & (lc > 0) & (np.abs(det_hat) > DET_EPS)
     if cull_back:
@@ -140,7 +152,7 @@ def setup_triangles(A, B, C, *, cull_back: bool = False) -> tuple[dict, np.ndarr
     keep &= ok
     if not keep.all():
         A, B2, C2, s_hat, S = (x[keep] for x in (A, B2, C2, s_hat, S))
-    e = np.stack([np.cross(A, B2), np.cross(B2, C2), np.cross(C2, A)], axis=1)
+    e = np.stack([_cross(A, B2), _cross(B2, C2), _cross(C2, A)], axis=1)
     nrm, elen = _unit(e)
     det = np.einsum("ij,ij->i", A, e[:, 1])
     Np = e.sum(axis=1)
@@ -154,7 +166,7 @@ def setup_triangles(A, B, C, *, cull_back: bool = False) -> tuple[dict, np.ndarr
 
 
 def _face_normals(pos):
-    return np.cross(pos[:, 1] - pos[:, 0], pos[:, 2] - pos[:, 0])
+    return _cross(pos[:, 1] - pos[:, 0], pos[:, 2] - pos[:, 0])
 
 
 def _tangents(pos, uv):
