@@ -155,7 +155,47 @@ def test_cull_back_drops_the_other_winding():
     V = np.array([[3.0, -0.5, -0.5], [3.0, 0.5, -0.5], [3.0, 0.0, 0.5]])
     a = rasterize_reference(Scene(meshes=[Mesh(V, [[0, 1, 2]])]), d, v, EYE, cull_back=True).coverage.sum()
     b = rasterize_reference(Scene(meshes=[Mesh(V, [[0, 2, 1]])]), d, v, EYE, cull_back=True).coverage.sum()
-    assert (a == 0) != (b == 0)
+    # [0, 1, 2]: outward normal (V1 - V0) x (V2 - V0) = +X, away from the eye -> a back face, culled;
+    # [0, 2, 1] faces the eye and stays
+    assert a == 0 and b > 1.0
+
+
+def test_cull_back_keeps_the_outside_of_a_closed_mesh():
+    """An outward-wound closed mesh seen from outside: culling must keep the near side (same depth
+    as without culling), not the far side."""
+    import trimesh
+
+    mm = rh.MapMaker(rh.rectilinear_dirs, (24, 24), fov_deg=40.0)
+    d, v = mm.map()
+    ico = trimesh.creation.icosphere(subdivisions=2, radius=0.5)
+    V = np.asarray(ico.vertices) + np.array([3.0, 0.0, 0.0]) + EYE
+    sc = Scene(meshes=[Mesh(V, ico.faces)])
+    both = rasterize_reference(sc, d, v, EYE)
+    culled = rasterize_reference(sc, d, v, EYE, cull_back=True)
+    inside = culled.coverage > 0.999
+    assert inside.sum() > 20
+    # the near-side hit of the same mesh, ray cast by Open3D (float32)
+    import open3d as o3d
+
+    rc = o3d.t.geometry.RaycastingScene()
+    rc.add_triangles(o3d.core.Tensor((V - EYE).astype(np.float32)), o3d.core.Tensor(ico.faces.astype(np.uint32)))
+    rays = np.concatenate([np.zeros((inside.sum(), 3)), d[inside]], axis=1).astype(np.float32)
+    near = rc.cast_rays(o3d.core.Tensor(rays))["t_hit"].numpy()
+    hit = np.isfinite(near)  # (pstep masks summed near silhouette vertices also cover a few misses)
+    assert hit.sum() > 0.7 * inside.sum()
+    np.testing.assert_allclose(culled.depth[inside][hit], near[hit], rtol=1e-5)
+    # two-sided rendering resolves to the same near side (no extrapolated edge depth wins)
+    np.testing.assert_allclose(both.depth[inside][hit], near[hit], rtol=1e-5)
+
+
+def test_eye_distance_to_triangle_inside_edge_and_vertex():
+    from toolkit.raster.primitives import eye_distance_to_triangle
+
+    A = np.array([[-1.0, -1.0, 2.0], [1.0, 1.0, 2.0], [3.0, 0.0, 0.0]])
+    B = np.array([[1.0, -1.0, 2.0], [2.0, 1.0, 2.0], [4.0, 0.0, 0.0]])
+    C = np.array([[0.0, 1.0, 2.0], [1.0, 2.0, 2.0], [3.0, 1.0, 0.0]])
+    d = eye_distance_to_triangle(A, B, C)
+    np.testing.assert_allclose(d, [2.0, np.sqrt(6.0), 3.0], rtol=1e-12)
 
 
 def test_triangles_behind_and_around_the_eye():

@@ -7,7 +7,8 @@ Triangle ``A, B, C`` (eye-relative):
 
 - winding: ``det[A, B, C] = A . (B x C)``; for ``det < 0`` the three tests would select the antipodal
   ghost triangle, so B and C (and their attributes) are swapped: every triangle is drawn two-sided with
-  ``det > 0`` (or culled with ``cull_back``); ``|det[A^, B^, C^]| <= 1e-12`` (the eye in the plane,
+  ``det > 0``; ``cull_back`` culls back faces, those whose outward normal ``(B - A) x (C - A)`` points
+  away from the eye (``det > 0`` before the swap); ``|det[A^, B^, C^]| <= 1e-12`` (the eye in the plane,
   an edge-on triangle of zero solid angle) is culled, as is a vertex at the eye;
 - edge normals ``n_1 = (A x B)^, n_2 = (B x C)^, n_3 = (C x A)^`` and their lengths ``l_i = |.|``:
   two triangles sharing an edge compute ``A x B`` and ``B x A`` from the same float64 numbers, so their
@@ -127,6 +128,33 @@ def miter_cap(a_hat: np.ndarray, b_hat: np.ndarray, c_hat: np.ndarray) -> tuple[
     return S, s_hat, ok
 
 
+def eye_distance_to_triangle(A, B, C, plane_distance=None) -> np.ndarray:
+    """Distance from the origin (the eye) to the nearest point of each triangle ``A, B, C (n, 3)``.
+
+    The foot of the perpendicular when it falls inside the triangle, else the nearest edge point.
+    """
+    AB, AC = B - A, C - A
+    N = np.cross(AB, AC)
+    nn = np.einsum("ij,ij->i", N, N)
+    if plane_distance is None:
+        plane_distance = np.abs(np.einsum("ij,ij->i", A, N)) / np.sqrt(np.where(nn > 0, nn, 1.0))
+    # foot of the perpendicular from the origin, in barycentrics (u on AB, v on AC)
+    t = np.einsum("ij,ij->i", A, N) / np.where(nn > 0, nn, 1.0)
+    F = t[:, None] * N - A  # foot minus A
+    u = np.einsum("ij,ij->i", np.cross(F, AC), N) / np.where(nn > 0, nn, 1.0)
+    v = np.einsum("ij,ij->i", np.cross(AB, F), N) / np.where(nn > 0, nn, 1.0)
+    inside = (nn > 0) & (u >= 0) & (v >= 0) & (u + v <= 1)
+
+    def seg(P, Q):
+        d = Q - P
+        dd = np.einsum("ij,ij->i", d, d)
+        s = np.clip(-np.einsum("ij,ij->i", P, d) / np.where(dd > 0, dd, 1.0), 0.0, 1.0)
+        return _norm(P + s[:, None] * d)
+
+    edge = np.minimum(np.minimum(seg(A, B), seg(B, C)), seg(C, A))
+    return np.where(inside, np.abs(plane_distance), edge)
+
+
 def setup_triangles(A, B, C, *, cull_back: bool = False) -> tuple[dict, np.ndarray, np.ndarray]:
     """Set up eye-relative triangles ``A, B, C (n, 3) float64``.
 
@@ -141,7 +169,10 @@ def setup_triangles(A, B, C, *, cull_back: bool = False) -> tuple[dict, np.ndarr
     flipped = det_hat < 0
     keep = (la > 0) & (lb > 0) & (lc > 0) & (np.abs(det_hat) > DET_EPS)
     if cull_back:
-        keep &= ~flipped
+        # Outward normals follow the stored winding, N = (B - A) x (C - A) (trimesh / OpenGL CCW).
+        # N faces the eye when N . (eye - A) = -det[A, B, C] > 0, so the front faces are the ones
+        # with det < 0 (flipped below) and the back faces, culled, are those with det > 0.
+        keep &= flipped
     if np.any(flipped):
         fl = flipped[:, None]
         B2, C2 = np.where(fl, C, B), np.where(fl, B, C)
@@ -157,8 +188,11 @@ def setup_triangles(A, B, C, *, cull_back: bool = False) -> tuple[dict, np.ndarr
     det = np.einsum("ij,ij->i", A, e[:, 1])
     Np = e.sum(axis=1)
     lnp = _norm(Np)
-    rmin = det / np.where(lnp > 0, lnp, 1.0)
     rmax = np.maximum(np.maximum(_norm(A), _norm(B2)), _norm(C2))
+    # The nearest point of the triangle to the eye bounds every fragment's distance from below (the
+    # plane distance alone does not: near a silhouette, a plane seen almost edge-on passes close to
+    # the eye and an extrapolated edge-pixel depth would win the depth test).
+    rmin = eye_distance_to_triangle(A, B2, C2, plane_distance=det / np.where(lnp > 0, lnp, 1.0))
     cap = np.concatenate([s_hat, _norm(S)[:, None]], axis=1)
     fields = dict(cap=cap, n=nrm, elen=elen, det=det, rmin=np.minimum(rmin, rmax), rmax=rmax,
                   pos=np.stack([A, B2, C2], axis=1), key=_norm((A + B2 + C2) / 3.0))
