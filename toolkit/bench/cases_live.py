@@ -55,7 +55,7 @@ def live_path(ctx, cfg) -> list[dict]:
                 scene = build_trace_scene(v, geometry="exact")
                 n_tris = 0
                 vv = v
-            t = time_it(lambda: bake_projector(vv, proj, scene=scene), repeat=cfg.repeat if not cfg.quick else 3,
+            t = time_it(lambda: bake_projector(vv, proj, scene=scene), repeat=cfg.repeat,
                         warmup=1, budget_s=60)
             rows_bake.append({
                 "projector": f"{proj.name} {res}", "surface": "analytic dome" if geometry == "exact"
@@ -98,7 +98,7 @@ def live_path(ctx, cfg) -> list[dict]:
     with tempfile.TemporaryDirectory() as tmp:
         rb = bake_venue(room, Path(tmp) / "bake")
         blist = [e.bake for e in rb.projectors]
-        t_bl = time_it(lambda: blend_weights(blist), repeat=cfg.repeat if not cfg.quick else 3, warmup=0, budget_s=60)
+        t_bl = time_it(lambda: blend_weights(blist), repeat=cfg.repeat, warmup=0, budget_s=60)
     r0 = room.projectors[0].resolution
     rows_live.append({"stage": f"blend weights, {len(blist)} projectors (numpy, once per bake)",
                       "size": f"{r0[0]}x{r0[1]} each", "median ms": t_bl.median_ms,

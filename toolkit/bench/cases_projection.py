@@ -15,7 +15,7 @@ MAP_SPECS = (
     "panorama:fov=180,height=1.2",
     "cubemap",
 )
-QUICK_SPECS = ("fisheye:fov=180", "universal:fov=270,k=0.32,l=0.62,s=0.86", "equirect")
+QUICK_SPECS = ("fisheye:fov=180", "universal:fov=270,k=0.32,l=0.62,s=0.86")
 
 
 def _angle_error(a: np.ndarray, b: np.ndarray, valid: np.ndarray) -> float:
@@ -29,18 +29,20 @@ def _angle_error(a: np.ndarray, b: np.ndarray, valid: np.ndarray) -> float:
     return float(np.max(np.arctan2(cross, dot)))
 
 
-def map_generation(ctx, cfg, sizes=((1920, 1080), (4096, 4096))) -> dict:
+def map_generation(ctx, cfg, sizes=None) -> dict:
     """Perspective-map generation per model at 1920x1080 and 4096x4096: numpy float64 vs GL float32."""
     from toolkit.projection import parse_model, perspective_map
     from toolkit.projection.gl import gl_perspective_map
 
     specs = QUICK_SPECS if cfg.quick else MAP_SPECS
+    if sizes is None:  # the quick run leaves out 4096x4096 (seconds per map on 2 cores)
+        sizes = ((1920, 1080),) if cfg.quick else ((1920, 1080), (4096, 4096))
     rows = []
     for spec in specs:
         model = parse_model(spec)
         for size in sizes:
             big = size[0] * size[1] > 4e6
-            rep = 3 if (cfg.quick and big) else cfg.repeat
+            rep = cfg.repeat
             t_np = time_it(lambda: perspective_map(model, size), repeat=rep, warmup=0 if big else cfg.warmup,
                            budget_s=20 if big else None)
             t_gl = time_it(lambda: gl_perspective_map(ctx, model, size), repeat=cfg.repeat, warmup=cfg.warmup,
@@ -87,9 +89,9 @@ def convert_filters(ctx, cfg, src_size=None, size=None, acc_size=None) -> dict:
     from toolkit.projection.convert import Resampler
 
     src, dst = "equirect", "fisheye:fov=180"
-    src_size = src_size or ((4096, 2048) if cfg.quick else (8192, 4096))
-    size = size or ((2048, 2048) if cfg.quick else (4096, 4096))
-    acc_size = acc_size or ((512, 512) if cfg.quick else (1024, 1024))
+    src_size = src_size or ((2048, 1024) if cfg.quick else (8192, 4096))
+    size = size or ((1024, 1024) if cfg.quick else (4096, 4096))
+    acc_size = acc_size or ((256, 256) if cfg.quick else (1024, 1024))
     img = _test_picture(*src_size)
     # reference at acc_size: bilinear at 4x4 samples per output pixel, box-filtered
     ss = 4

@@ -17,6 +17,7 @@ from toolkit.bench.scenes import ArrayScene, bench_scene
 
 TIMING_SIZE = (1280, 720)
 ACCURACY_SIZE = (320, 180)
+QUICK_ACCURACY_SIZE = (160, 90)
 GT_GRID = 16
 BENCH_TRIANGLES = 100_000
 TRIANGLE_COUNTS = (1_000, 10_000, 100_000, 1_000_000)
@@ -100,17 +101,19 @@ def accuracy(fr: Frame, gt: Frame, valid: np.ndarray) -> dict:
 
 def _sphere_settings(quick: bool):
     steps = ("bstep", "pstep", "gpstep")
-    hsrs = ("depth", "front-to-back")
-    tiles = (16,) if quick else (8, 16)
-    return [(s, h, t) for s in steps for h in hsrs for t in tiles]
+    if quick:
+        return [(s, "depth", 16) for s in steps] + [("pstep", "front-to-back", 16)]
+    return [(s, h, t) for s in steps for h in ("depth", "front-to-back") for t in (8, 16)]
 
 
 def _cube_settings(quick: bool):
-    faces = (512, 1024) if quick else (512, 1024, 2048)
-    return [(f, ms) for f in faces for ms in (0, 4)]
+    if quick:
+        return [(512, 0), (512, 4), (1024, 0)]
+    return [(f, ms) for f in (512, 1024, 2048) for ms in (0, 4)]
 
 
 SPP_GRIDS = (1, 2, 4)  # 1, 4, 16 samples per pixel
+QUICK_SPP_GRIDS = (1, 2)
 
 
 class Methods:
@@ -154,7 +157,7 @@ class Methods:
 def _all_methods(quick):
     out = [("sphere", f"sphere {s} {h} t{t}", (s, h, t)) for s, h, t in _sphere_settings(quick)]
     out += [("cube", f"cube {f}{' MSAA4' if m else ''}", (f, m)) for f, m in _cube_settings(quick)]
-    out += [("raycast", f"ray cast {g * g} spp", (g,)) for g in SPP_GRIDS]
+    out += [("raycast", f"ray cast {g * g} spp", (g,)) for g in (QUICK_SPP_GRIDS if quick else SPP_GRIDS)]
     return out
 
 
@@ -167,10 +170,11 @@ def raster_methods(ctx, cfg) -> list[dict]:
     from toolkit.bench.plots import plot_error_vs_time
 
     n_tris = BENCH_TRIANGLES
+    acc_size = QUICK_ACCURACY_SIZE if cfg.quick else ACCURACY_SIZE
     sections = []
     for make in (fisheye_workload, mirror_dome_workload):
         wl_t = make(TIMING_SIZE)
-        wl_a = make(ACCURACY_SIZE)
+        wl_a = make(acc_size)
         sc_t = bench_scene(n_tris, eye=wl_t.eye)
         sc_a = bench_scene(n_tris, eye=wl_a.eye)
         # ground truth: 16 x 16 samples per pixel, ray cast
@@ -199,7 +203,7 @@ def raster_methods(ctx, cfg) -> list[dict]:
             "id": f"raster_{slug}",
             "title": f"Rasterization methods — {wl_t.name} map, {sc_t.n_triangles} triangles",
             "intro": f"ms/frame (with readback to numpy) at {TIMING_SIZE[0]}x{TIMING_SIZE[1]}; accuracy at "
-                     f"{ACCURACY_SIZE[0]}x{ACCURACY_SIZE[1]} against ray casting at {GT_GRID}x{GT_GRID} samples per "
+                     f"{acc_size[0]}x{acc_size[1]} against ray casting at {GT_GRID}x{GT_GRID} samples per "
                      "pixel (for the baked map the sub-pixel directions are bilinear in the map). 'seam px': interior "
                      "pixels (3x3 neighbourhood fully covered in the ground truth) whose coverage is not 1 ± 0.01.",
             "columns": ["method", "median_ms", "min–max", "runs", "edge cov err mean", "edge cov err max",
@@ -231,8 +235,8 @@ def scaling(ctx, cfg) -> dict:
     """Time vs triangles (1k -> 1M) and vs resolution (640x360 -> 3840x2160), fisheye map."""
     from toolkit.bench.plots import plot_scaling
 
-    tri_counts = TRIANGLE_COUNTS[:-1] if cfg.quick else TRIANGLE_COUNTS
-    sizes = RESOLUTIONS[:-1] if cfg.quick else RESOLUTIONS
+    tri_counts = (TRIANGLE_COUNTS[0], TRIANGLE_COUNTS[2]) if cfg.quick else TRIANGLE_COUNTS
+    sizes = RESOLUTIONS[:2] if cfg.quick else RESOLUTIONS
     methods = (("sphere", "sphere pstep depth", ("pstep", "depth", 16)),
                ("cube", "cube 1024", (1024, 0)),
                ("raycast", "ray cast 1 spp", (1,)))

@@ -43,14 +43,14 @@ def time_it(
     sync: Callable[[], object] | None = None,
     budget_s: float | None = None,
 ) -> Timing:
-    """Time ``fn`` after ``warmup`` calls; ``repeat`` measured calls (at least 5 unless the budget runs out).
+    """Time ``fn`` after ``warmup`` calls, then ``repeat`` measured calls (the budget never cuts below 5).
 
     Parameters
     ----------
     sync : callable, optional
         Called after each run inside the timed region (e.g. ``ctx.finish`` so GL work is counted).
     budget_s : float, optional
-        Stop repeating once this many seconds have been spent measuring (at least 3 runs are kept).
+        Stop repeating once this many seconds have been spent measuring (at least 5 runs are kept).
     """
     for _ in range(warmup):
         fn()
@@ -64,6 +64,6 @@ def time_it(
         if sync is not None:
             sync()
         runs.append((time.perf_counter() - t0) * 1e3)
-        if budget_s is not None and i >= 2 and time.perf_counter() - start_all > budget_s:
+        if budget_s is not None and i >= 4 and time.perf_counter() - start_all > budget_s:
             break
     return Timing(runs)
