@@ -40,3 +40,24 @@ def test_error_vs_time_plot_is_a_png(tmp_path):
     plot_error_vs_time(p, "t", [{"label": "a", "family": "f", "median_ms": 1.0, "err": 0.1},
                                 {"label": "b", "family": "g", "median_ms": 2.0, "err": 0.05}], "err", "error")
     assert p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_only_merges_sections_into_the_previous_report(tmp_path, monkeypatch):
+    from toolkit.bench import suite
+
+    calls = []
+
+    def fake(sid):
+        def f(ctx, cfg):
+            calls.append(sid)
+            return {"id": sid, "title": f"{sid} {cfg.mode}", "columns": [], "rows": []}
+        return f
+
+    monkeypatch.setattr(suite, "_sections", lambda: [(s, fake(s)) for s in ("a", "b", "c")])
+    suite.run_bench(suite.BenchConfig(quick=True, repo=tmp_path), progress=lambda m: None)
+    run = suite.run_bench(suite.BenchConfig(quick=False, repo=tmp_path, only=("b",)), progress=lambda m: None)
+    assert calls == ["a", "b", "c", "b"]
+    assert [s["title"] for s in run["sections"]] == ["a quick", "b full", "c quick"]
+    assert run["mode"] == "mixed"
+    md = (tmp_path / "docs" / "benchmarks.md").read_text()
+    assert "full mode" in md and "quick mode" in md

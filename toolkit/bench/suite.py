@@ -40,6 +40,25 @@ def _sections() -> list[tuple[str, Callable]]:
     ]
 
 
+def _merge_into_previous(run: dict, cfg: BenchConfig) -> dict:
+    """With ``--only``: keep the previous report's other sections (each section names its own run)."""
+    import json
+
+    prev_path = cfg.repo / "bench" / "results.json"
+    try:
+        prev = json.loads(prev_path.read_text())
+    except (OSError, ValueError):
+        return run
+    order = [sid for sid, _ in _sections()]
+    fresh = {s["group"] for s in run["sections"]}
+    kept = [s for s in prev.get("sections", []) if s.get("group") not in fresh and s.get("group") in order]
+    merged = kept + run["sections"]
+    merged.sort(key=lambda s: order.index(s["group"]))
+    run = dict(run, sections=merged)
+    run["mode"] = "mixed" if len({s.get("mode") for s in merged}) > 1 else run["mode"]
+    return run
+
+
 def run_bench(cfg: BenchConfig, progress: Callable[[str], None] = print) -> dict:
     """Run every section (or ``cfg.only``), write the report files, return the run dict.
 
@@ -67,9 +86,14 @@ def run_bench(cfg: BenchConfig, progress: Callable[[str], None] = print) -> dict
                 }]
             for s in secs if isinstance(secs, list) else [secs]:
                 s.setdefault("elapsed_s", round(time.perf_counter() - ts, 1))
+                s["group"] = sid
+                s["mode"] = cfg.mode
+                s["measured"] = run["machine"]["date_utc"]
                 run["sections"].append(s)
             progress(f"bench: {sid} done in {time.perf_counter() - ts:.1f} s")
         run["elapsed_s"] = round(time.perf_counter() - t0, 1)
+        if cfg.only:
+            run = _merge_into_previous(run, cfg)
         paths = write_run(run, cfg.repo)
         run["written"] = {k: str(v) for k, v in paths.items()}
         return run
