@@ -1,5 +1,6 @@
 // Fragment evaluation on the visual sphere [F (1)-(18)]; numpy twin: toolkit/raster/fragments.py.
-// Primitive record: PRIM_NQ vec4 (layout: toolkit/raster/gl_buffers.py pack_primitives).
+// Primitive record: PRIM_NQ vec4 (layout: toolkit/raster/gl_raster.py pack_primitives; prim[b + 15].w:
+// the soft-edge bits, bit k set: triangle edge k ramped, clear: internal edge, tested hard).
 #include "raster/steps.glsl"
 #include "shading/texture.glsl"
 #include "shading/lighting.glsl"
@@ -63,11 +64,25 @@ float vs_frag_tri(int p, vec3 G, vec3 dx, vec3 dy, float delta, out bool inside,
 #endif
     vec4 q1 = prim[b + 1], q2 = prim[b + 2], q3 = prim[b + 3], q4 = prim[b + 4];
     float g1 = dot(G, q1.xyz), g2 = dot(G, q2.xyz), g3 = dot(G, q3.xyz);
+    inside = g1 >= 0.0 && g2 >= 0.0 && g3 >= 0.0;
+#if STEP != 0
+    // the cap only clips the ramps' corner spikes outside the triangle (numpy twin: fragments.evaluate)
+    if (inside) m = 1.0;
+    // internal edges (bit clear) are hard and watertight, boundary edges ramped
+    int soft = int(prim[b + 15].w);
+    bool t1 = vs_tie_break(q1.xyz), t2 = vs_tie_break(q2.xyz), t3 = vs_tie_break(q3.xyz);
+    m = min(m, (soft & 1) != 0 ? vs_edge_step(g1, dot(dx, q1.xyz), dot(dy, q1.xyz), delta, t1) : vs_hard_step(g1, t1));
+    m = min(m, (soft & 2) != 0 ? vs_edge_step(g2, dot(dx, q2.xyz), dot(dy, q2.xyz), delta, t2) : vs_hard_step(g2, t2));
+    m = min(m, (soft & 4) != 0 ? vs_edge_step(g3, dot(dx, q3.xyz), dot(dy, q3.xyz), delta, t3) : vs_hard_step(g3, t3));
+#else
     m = min(m, vs_edge_step(g1, dot(dx, q1.xyz), dot(dy, q1.xyz), delta, vs_tie_break(q1.xyz)));
     m = min(m, vs_edge_step(g2, dot(dx, q2.xyz), dot(dy, q2.xyz), delta, vs_tie_break(q2.xyz)));
     m = min(m, vs_edge_step(g3, dot(dx, q3.xyz), dot(dy, q3.xyz), delta, vs_tie_break(q3.xyz)));
-    if (m <= 0.0) return 0.0;
-    inside = g1 >= 0.0 && g2 >= 0.0 && g3 >= 0.0;
+#endif
+    if (m <= 0.0) {
+        inside = false;
+        return 0.0;
+    }
     vec3 e = vec3(g1 * q1.w, g2 * q2.w, g3 * q3.w);
     float se = e.x + e.y + e.z;
     r = se > 0.0 ? q4.x / se : q4.z;

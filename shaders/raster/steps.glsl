@@ -20,6 +20,11 @@ bool vs_tie_break(vec3 n) {
     return n.x > 0.0 || (n.x == 0.0 && (n.y > 0.0 || (n.y == 0.0 && n.z > 0.0)));
 }
 
+// the hard, watertight test of bstep (internal edges of a mesh under pstep / gpstep)
+float vs_hard_step(float g, bool tie) {
+    return (g > 0.0 || (g == 0.0 && tie)) ? 1.0 : 0.0;
+}
+
 float vs_edge_step(float g, float gx, float gy, float delta, bool tie) {
 #if STEP == 0
     return (g > 0.0 || (g == 0.0 && tie)) ? 1.0 : 0.0;

@@ -56,7 +56,9 @@ def test_parity_with_reference(gl_ctx, demo, small_map, step, hsr):
     if step == "bstep":
         assert (dc > 0).sum() <= 0.002 * n  # pixel centres exactly on an edge may flip in float32
     else:
-        assert np.percentile(dc, 99.9) <= COV_F32 and dc.max() <= 0.05
+        # internal mesh edges are tested hard under pstep/gpstep too: a pixel centre exactly on one
+        # (|g| ~ 1e-16) may go to the other triangle in float32, whose boundary ramps differ
+        assert np.percentile(dc, 99.9) <= COV_F32 and (dc > 0.05).sum() <= 0.002 * n
     dcol = np.abs(g.color - ref.color).max(axis=-1)
     assert (dcol > 1e-3).sum() <= 0.005 * n
     both = (g.coverage > 0.5) & (ref.coverage > 0.5) & (g.prim_id == ref.prim_id)

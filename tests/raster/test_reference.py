@@ -181,8 +181,9 @@ def test_cull_back_keeps_the_outside_of_a_closed_mesh():
     rc.add_triangles(o3d.core.Tensor((V - EYE).astype(np.float32)), o3d.core.Tensor(ico.faces.astype(np.uint32)))
     rays = np.concatenate([np.zeros((inside.sum(), 3)), d[inside]], axis=1).astype(np.float32)
     near = rc.cast_rays(o3d.core.Tensor(rays))["t_hit"].numpy()
-    hit = np.isfinite(near)  # (pstep masks summed near silhouette vertices also cover a few misses)
-    assert hit.sum() > 0.7 * inside.sum()
+    hit = np.isfinite(near)
+    # internal edges are hard: no summed ramps of small triangles near silhouette vertices cover a miss
+    assert hit.all()
     np.testing.assert_allclose(culled.depth[inside][hit], near[hit], rtol=1e-5)
     # two-sided rendering resolves to the same near side (no extrapolated edge depth wins)
     np.testing.assert_allclose(both.depth[inside][hit], near[hit], rtol=1e-5)

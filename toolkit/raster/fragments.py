@@ -2,6 +2,11 @@
 
 Works on flat lists of (primitive, pixel) pairs so that every hidden-surface mode is a vectorised
 reduction afterwards. The GLSL twin is ``shaders/raster/fragment.glsl``.
+
+Triangles under pstep/gpstep: the edges whose ``soft`` bit is clear (internal edges of a mesh, see
+:func:`toolkit.raster.primitives.internal_edges`) take the hard, watertight bstep test; the miter cap
+only clips outside the triangle (a pixel centre inside all three edges keeps its edge coverage).
+bstep is unchanged.
 """
 
 from __future__ import annotations
@@ -60,17 +65,30 @@ def evaluate(prims, pi, G, dgx, dgy, delta, *, step="pstep", ramp="grad", miter=
         idx = np.nonzero(t)[0]
         nn = prims.n[pi[idx]]
         Gi, gxi, gyi, di = G[idx], dgx[idx], dgy[idx], delta[idx]
+        soft = prims.soft[pi[idx]]
         m = np.ones(len(idx))
         ins = np.ones(len(idx), bool)
         gs = []
         for k in range(3):
             g = dot(Gi, nn[:, k])
             gs.append(g)
-            m = np.minimum(m, edge_step(g, dot(gxi, nn[:, k]), dot(gyi, nn[:, k]), di, step, ramp, tie_break(nn[:, k])))
+            tie = tie_break(nn[:, k])
+            mk = edge_step(g, dot(gxi, nn[:, k]), dot(gyi, nn[:, k]), di, step, ramp, tie)
+            if step != "bstep":
+                # internal edge (shared with a neighbour of the same mesh seen side by side): hard and
+                # watertight, each pixel centre to exactly one of the two; boundary edges keep the ramp
+                hard = edge_step(g, None, None, None, "bstep", ramp, tie)
+                mk = np.where((soft >> k) & 1 != 0, mk, hard)
+            m = np.minimum(m, mk)
             ins &= g >= 0
         if miter:
-            m = np.minimum(m, edge_step(gc[idx], gcx[idx], gcy[idx], di, step, ramp,
-                                        np.ones(len(idx), bool)))
+            mc = edge_step(gc[idx], gcx[idx], gcy[idx], di, step, ramp, np.ones(len(idx), bool))
+            if step != "bstep":
+                # the cap only clips the ramps' corner spikes outside the triangle; a pixel centre
+                # inside keeps its edge coverage (else the pixels at an internal vertex would lose
+                # coverage that no neighbour gives back)
+                mc = np.where(ins, 1.0, mc)
+            m = np.minimum(m, mc)
         else:
             # without the miter test the corner spikes of pstep/gpstep are clipped GUARD pixels out
             wc = np.sqrt(gcx[idx] ** 2 + gcy[idx] ** 2)

@@ -60,6 +60,7 @@ def pack_primitives(prims) -> np.ndarray:
     q[:, 11:14, :3] = prims.normal
     q[:, 8:14, 3] = prims.uv.reshape(P, 6)
     q[:, 14:16, :3] = prims.tangent
+    q[:, 15, 3] = prims.soft  # bit k: triangle edge k ramped (boundary); clear: internal, hard
     return q
 
 

@@ -18,7 +18,12 @@ Triangle ``A, B, C`` (eye-relative):
 - fragment data: with ``e_i = G . (edge cross products)``, ``G . N' = sum(e_i)`` where
   ``N' = A x B + B x C + C x A`` (the plane normal towards the eye's far side), ``A . N' = det``, so the
   distance is ``r = det / sum(e_i)`` and the barycentrics are ``(b_A, b_B, b_C) = (e_2, e_3, e_1) / sum(e)``.
-  ``r`` is clamped to ``[distance to the plane, farthest vertex]`` (finite at grazing angles).
+  ``r`` is clamped to ``[distance to the plane, farthest vertex]`` (finite at grazing angles);
+- edge adjacency (:func:`internal_edges`, per mesh, after culling and orienting): pstep/gpstep ramp
+  only the boundary edges (``soft`` bits); an edge shared with a kept neighbour seen side by side is
+  tested hard (``g > 0``, ties by :func:`toolkit.raster.steps.tie_break`), so each pixel centre goes
+  to exactly one of the two. Ramping internal edges too made the summed masks (``min(1, sum)``) of the
+  small triangles meeting near a silhouette vertex over-cover the pixels just outside a closed mesh.
 
 The per-primitive 4x3 matrix of [F (6)] is ``(n_1, n_2, n_3, S^)`` with the cap cosine beside it.
 """
@@ -34,6 +39,7 @@ from toolkit.shading.lighting import shade
 TRI, LINE, PARTICLE = 0, 1, 2
 FLAG_NORMAL, FLAG_TEXTURE, FLAG_BUMP = 1, 2, 4
 DET_EPS = 1e-12
+SOFT_ALL = 7  # all three edges ramped
 
 
 @dataclasses.dataclass
@@ -44,7 +50,9 @@ class Primitives:
     (line: ``n[:, 0]`` the plane normal; particle: unused); elen (P, 3); det, rmin, rmax (P,);
     pos (P, 3, 3) eye-relative vertices (line: A, B; particle: centre); radius (P,) (particle);
     width (P,) pixels (line); color (P, 3, 3), normal (P, 3, 3), uv (P, 3, 2) per vertex;
-    tangent (P, 2, 3) ``dP/du, dP/dv``; material (P,) int; flags (P,) int; key (P,) metres.
+    tangent (P, 2, 3) ``dP/du, dP/dv``; material (P,) int; flags (P,) int; key (P,) metres;
+    soft (P,) int: bit ``k`` set where triangle edge ``k`` (``n[:, k]``) is a boundary edge that
+    pstep/gpstep ramp; clear on an internal edge (see :func:`internal_edges`), tested hard.
     """
 
     kind: np.ndarray
@@ -64,6 +72,7 @@ class Primitives:
     material: np.ndarray
     flags: np.ndarray
     key: np.ndarray
+    soft: np.ndarray
 
     def __len__(self) -> int:
         return len(self.kind)
@@ -103,7 +112,7 @@ def _empty(P: int) -> dict:
                 det=np.zeros(P), rmin=np.zeros(P), rmax=np.zeros(P), pos=np.zeros((P, 3, 3)),
                 radius=np.zeros(P), width=np.zeros(P), color=np.zeros((P, 3, 3)), normal=np.zeros((P, 3, 3)),
                 uv=np.zeros((P, 3, 2)), tangent=np.zeros((P, 2, 3)), material=np.zeros(P, np.int64),
-                flags=np.zeros(P, np.int64), key=np.zeros(P))
+                flags=np.zeros(P, np.int64), key=np.zeros(P), soft=np.full(P, SOFT_ALL, np.int64))
 
 
 def miter_cap(a_hat: np.ndarray, b_hat: np.ndarray, c_hat: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -199,6 +208,72 @@ def setup_triangles(A, B, C, *, cull_back: bool = False) -> tuple[dict, np.ndarr
     return fields, keep, flipped
 
 
+def _weld(vertices: np.ndarray) -> np.ndarray:
+    """Canonical index per vertex ``(V, 3)``: the same for bit-identical coordinates."""
+    if len(vertices) == 0:
+        return np.zeros(0, np.int64)
+    order = np.lexsort((vertices[:, 2], vertices[:, 1], vertices[:, 0]))
+    sv = vertices[order]
+    new = np.ones(len(sv), bool)
+    new[1:] = np.any(sv[1:] != sv[:-1], axis=1)
+    canon = np.empty(len(sv), np.int64)
+    canon[order] = order[np.maximum.accumulate(np.where(new, np.arange(len(sv)), 0))]
+    return canon
+
+
+def internal_edges(faces: np.ndarray, vertices: np.ndarray) -> np.ndarray:
+    """Which edges of the kept, eye-oriented triangles ``faces (P, 3) int`` are internal.
+
+    Edge ``k`` of face ``(a, b, c)`` runs from vertex ``k`` to vertex ``k + 1`` (``AB, BC, CA``, the
+    order of the edge normals). An edge is internal when exactly two of ``faces`` share it and they
+    run along it in opposite directions: both were kept and, as oriented with ``det > 0``, they lie
+    side by side as seen from the eye (no fold). Silhouettes (a neighbour culled, or facing the other
+    way so that the two overlap), mesh borders and non-manifold edges are boundary edges, ramped; at a
+    fold (two faces running along the edge in the same direction: the silhouette of a closed mesh drawn
+    without culling) only the first of the two in ``faces`` (the nearer) is ramped and the other one is
+    marked here too, tested hard, so that the ramp outside the silhouette counts once. Vertices are
+    matched by their float64 coordinates (an unwelded mesh with duplicated vertices still finds its
+    neighbours; identical coordinates give exactly negated edge values, so a hard test there is
+    watertight).
+
+    Returns ``(P, 3) bool``: True where the edge is tested hard.
+    """
+    faces = np.asarray(faces, dtype=np.int64)
+    P = len(faces)
+    out = np.zeros((P, 3), bool)
+    if P < 2:
+        return out
+    ids = _weld(np.asarray(vertices, dtype=np.float64))[faces]
+    u = ids.ravel()
+    v = ids[:, [1, 2, 0]].ravel()
+    lo, hi = np.minimum(u, v), np.maximum(u, v)
+    key = lo * (int(hi.max()) + 1) + hi
+    order = np.argsort(key, kind="stable")
+    ks = key[order]
+    fwd = (u < v)[order]
+    deg = (u == v)[order]
+    n = len(ks)
+    start = np.ones(n, bool)
+    start[1:] = ks[1:] != ks[:-1]
+    gid = np.cumsum(start) - 1
+    count = np.bincount(gid)[gid]
+    # pairs: the group of two starting at i holds i and i + 1
+    first = start & (count == 2)
+    i = np.flatnonzero(first)
+    pair = (fwd[i] != fwd[i + 1]) & ~deg[i]
+    fold = (fwd[i] == fwd[i + 1]) & ~deg[i]
+    inner = np.zeros(n, bool)
+    inner[i[pair]] = True
+    inner[i[pair] + 1] = True
+    # a fold (silhouette without culling: both faces on the same side of the edge as seen): the first
+    # face in ``faces`` (the nearer, front to back) keeps the ramp, the other is hard there, so the
+    # pixels outside the silhouette do not get the ramp twice
+    inner[i[fold] + 1] = True
+    flat = np.zeros(n, bool)
+    flat[order] = inner
+    return flat.reshape(P, 3)
+
+
 def _face_normals(pos):
     return _cross(pos[:, 1] - pos[:, 0], pos[:, 2] - pos[:, 0])
 
@@ -241,6 +316,8 @@ def build_primitives(scene, eye, *, cull_back: bool = False, by_kind: bool = Fal
         row = _empty(P)
         row.update(fields)
         row["kind"][:] = TRI
+        inner = internal_edges(fk, mesh.vertices)
+        row["soft"] = SOFT_ALL - (inner.astype(np.int64) * np.array([1, 2, 4])).sum(axis=1)
         row["material"][:] = mesh.material
         base = np.asarray(mat.color, dtype=np.float64)
         vcol = mesh.colors if mesh.colors is not None else np.ones((len(mesh.vertices), 3))

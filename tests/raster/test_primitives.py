@@ -1,0 +1,128 @@
+"""Edge adjacency of the per-triangle setup: anti-aliasing only on boundary edges.
+
+Closed meshes: internal edges (two kept triangles of one mesh seen side by side) are tested hard and
+watertight under pstep/gpstep, so that the summed masks of small triangles meeting near a silhouette
+do not over-cover; silhouettes keep the ramp. Checked against the bench's ray-cast ground truth.
+"""
+
+import numpy as np
+import pytest
+
+import raster_helpers as rh
+from toolkit.raster import Mesh, Scene, rasterize_reference
+from toolkit.raster.primitives import SOFT_ALL, build_primitives, internal_edges
+
+EYE = np.zeros(3)
+# float32 vs float64 coverage (pstep/gpstep ramps)
+COV_F32 = 1e-3
+
+
+def test_internal_edges_of_two_triangles():
+    V = np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [1.0, 1.0, 0.0]])
+    # side by side: edge 1-2 runs 1->2 in the first face and 2->1 in the second
+    side = internal_edges(np.array([[0, 1, 2], [2, 1, 3]]), V)
+    np.testing.assert_array_equal(side, [[False, True, False], [True, False, False]])
+    # a fold (both run 1->2): only the second (the farther in front-to-back order) is hard
+    fold = internal_edges(np.array([[0, 1, 2], [3, 1, 2]]), V)
+    np.testing.assert_array_equal(fold, [[False, False, False], [False, True, False]])
+    # duplicated (unwelded) vertices with the same coordinates are matched
+    V2 = np.concatenate([V, V[1:3]])
+    np.testing.assert_array_equal(internal_edges(np.array([[0, 1, 2], [5, 4, 3]]), V2), side)
+    # an edge of three faces (non-manifold) is a boundary
+    V3 = np.concatenate([V, [[0.5, 0.5, 1.0]]])
+    three = internal_edges(np.array([[0, 1, 2], [2, 1, 3], [2, 1, 4]]), V3)
+    assert not three.any()
+    assert internal_edges(np.zeros((0, 3), np.int64), V).shape == (0, 3)
+
+
+def test_soft_bits_of_a_closed_mesh():
+    V, F = rh.icosphere(2)
+    around = build_primitives(Scene(meshes=[Mesh(V, F)]), EYE)  # the eye inside: no silhouette
+    assert len(around) == len(F) and np.all(around.soft == 0)
+    c = np.array([6.0, 0.0, 0.0])
+    out = build_primitives(Scene(meshes=[Mesh((V - V.mean(0)) / 5.0 + c, F)]), EYE, cull_back=True)
+    # seen from outside (radius 1 at 6 m): 5/12 of the sphere kept, the silhouette ring soft, the rest hard
+    assert 0.35 * len(F) < len(out) < 0.5 * len(F)
+    n_soft = np.unpackbits(out.soft.astype(np.uint8)[:, None], axis=1).sum()
+    assert 0 < n_soft < 0.2 * 3 * len(out)
+    # the soft triangles are the outermost ring as seen from the eye
+    cen = out.pos.mean(axis=1)
+    ang = np.arccos(cen @ (c / 6.0) / np.linalg.norm(cen, axis=1))
+    assert ang[out.soft != 0].min() >= np.percentile(ang[out.soft == 0], 75), (ang[out.soft != 0].min(), ang.max())
+    tri = build_primitives(Scene(meshes=[Mesh(V[:3] + c, [[0, 1, 2]])]), EYE)
+    assert tri.soft.tolist() == [SOFT_ALL]
+
+
+@pytest.mark.parametrize("step", ["pstep", "gpstep"])
+def test_closed_mesh_around_the_eye_is_covered_exactly_once(step):
+    d, v = rh.MapMaker(rh.fisheye_dirs, (40, 30), fov_deg=180.0).map()
+    V, F = rh.icosphere(3)
+    sc = Scene(meshes=[Mesh(V, F)])
+    for miter in (True, False):
+        s = rasterize_reference(sc, d, v, EYE, step=step, hsr="sum", miter=miter)
+        np.testing.assert_array_equal(s.coverage[v], 1.0)  # every internal edge hard and watertight
+        assert np.all(s.coverage[~v] == 0)
+
+
+@pytest.fixture(scope="module")
+def bench_case():
+    from toolkit.bench import cases_raster as cr
+    from toolkit.bench.baselines import raycast_render
+    from toolkit.bench.scenes import bench_scene
+
+    wl = cr.fisheye_workload((160, 90))
+    sc = bench_scene(1000)
+    d, ok = wl.sample_dirs(8)
+    gt = raycast_render(sc.vertices, sc.faces, sc.colors, d, ok, wl.eye)
+    return cr, wl, cr.raster_scene(sc), gt
+
+
+# measured on the bench scene (160x90 fisheye, 1000 triangles of closed meshes): edge error with
+# culling bstep 0.228, pstep 0.036, gpstep 0.039 (before: 0.089, 0.092); without culling pstep 0.130,
+# gpstep 0.132 (before: 0.280, 0.278)
+@pytest.mark.parametrize("hsr", ["depth", "front-to-back"])
+def test_closed_mesh_silhouettes_beat_bstep(bench_case, hsr):
+    cr, wl, scene, gt = bench_case
+    err = {}
+    for cull in (True, False):
+        for step in ("bstep", "pstep", "gpstep"):
+            f = rasterize_reference(scene, wl.dirs, wl.valid, wl.eye, step=step, hsr=hsr, cull_back=cull)
+            err[cull, step] = cr.accuracy(cr.frame_of(f), gt, wl.valid)["edge cov err mean"]
+    for step in ("pstep", "gpstep"):
+        assert err[True, step] < 0.06 and err[True, step] < 0.3 * err[True, "bstep"], err
+        assert err[False, step] < 0.18 and err[False, step] < 0.7 * err[False, "bstep"], err
+
+
+@pytest.mark.gl
+def test_gl_matches_the_reference_with_edge_flags(gl_ctx, bench_case):
+    from toolkit.raster.gl_raster import Rasterizer, pack_primitives
+
+    cr, wl, scene, gt = bench_case
+    prims = build_primitives(scene, wl.eye, cull_back=True)
+    assert np.any(prims.soft == 0) and np.any(prims.soft != 0)
+    np.testing.assert_array_equal(pack_primitives(prims)[:, 15, 3], prims.soft)
+    n = wl.valid.sum()
+    with Rasterizer(gl_ctx, wl.dirs, wl.valid, tile=16) as r:
+        for cull, step, hsr in ((True, "pstep", "depth"), (True, "gpstep", "front-to-back"), (False, "pstep", "sum")):
+            g = r.render(scene, wl.eye, step, hsr, cull_back=cull)
+            ref = rasterize_reference(scene, wl.dirs, wl.valid, wl.eye, step=step, hsr=hsr, cull_back=cull)
+            dc = np.abs(g.coverage - ref.coverage)
+            # a pixel centre exactly on a hard internal edge may flip to the neighbour in float32
+            assert np.percentile(dc, 99.9) <= COV_F32 and (dc > 0.05).sum() <= 0.002 * n, (cull, step, hsr)
+            eg = cr.accuracy(cr.frame_of(g), gt, wl.valid)["edge cov err mean"]
+            er = cr.accuracy(cr.frame_of(ref), gt, wl.valid)["edge cov err mean"]
+            assert abs(eg - er) <= 2e-3, (cull, step, hsr, eg, er)
+
+
+@pytest.mark.gl
+@pytest.mark.parametrize("miter", [True, False])
+def test_gl_closed_mesh_around_the_eye_is_covered_exactly_once(gl_ctx, miter):
+    from toolkit.raster.gl_raster import Rasterizer
+
+    d, v = rh.MapMaker(rh.fisheye_dirs, (64, 48), fov_deg=180.0).map()
+    V, F = rh.icosphere(4)
+    with Rasterizer(gl_ctx, d, v, tile=8) as r:
+        for step in ("pstep", "gpstep"):
+            s = r.render(Scene(meshes=[Mesh(V, F)]), EYE, step, "sum", miter=miter)
+            np.testing.assert_array_equal(s.coverage[v], 1.0)
+            assert np.all(s.coverage[~v] == 0)
