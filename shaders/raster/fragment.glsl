@@ -1,6 +1,7 @@
 // Fragment evaluation on the visual sphere [F (1)-(18)]; numpy twin: toolkit/raster/fragments.py.
 // Primitive record: PRIM_NQ vec4 (layout: toolkit/raster/gl_raster.py pack_primitives; prim[b + 15].w:
-// the soft-edge bits, bit k set: triangle edge k ramped, clear: internal edge, tested hard).
+// the edge bits: bit k set: triangle edge k ramped, clear: internal edge, tested hard; bit k + 3: the
+// farther face of a fold, ramp moved one pixel inwards).
 #include "raster/steps.glsl"
 #include "shading/texture.glsl"
 #include "shading/lighting.glsl"
@@ -45,6 +46,16 @@ void vs_cap_test(int b, vec3 G, vec3 dx, vec3 dy, out vec4 q0, out float gc, out
     gcy = dot(dy, q0.xyz) * inv_s;
 }
 
+#if STEP != 0
+// edge k of a triangle under pstep / gpstep by its bits (numpy twin: fragments.evaluate): bit k + 3,
+// the farther face of a fold: the ramp one pixel inwards; bit k: ramped (boundary); neither: hard.
+float vs_tri_edge(int soft, int k, float g, float gx, float gy, float delta, bool tie) {
+    if (((soft >> (k + 3)) & 1) != 0) return vs_inner_step(g, gx, gy, delta);
+    if (((soft >> k) & 1) != 0) return vs_edge_step(g, gx, gy, delta, tie);
+    return vs_hard_step(g, tie);
+}
+#endif
+
 // Each returns the mask in [0, 1]; inside: the pixel centre passes every test; r: distance;
 // bary: (b_A, b_B, b_C) (triangles).
 float vs_frag_tri(int p, vec3 G, vec3 dx, vec3 dy, float delta, out bool inside, out float r, out vec3 bary) {
@@ -71,9 +82,9 @@ float vs_frag_tri(int p, vec3 G, vec3 dx, vec3 dy, float delta, out bool inside,
     // internal edges (bit clear) are hard and watertight, boundary edges ramped
     int soft = int(prim[b + 15].w);
     bool t1 = vs_tie_break(q1.xyz), t2 = vs_tie_break(q2.xyz), t3 = vs_tie_break(q3.xyz);
-    m = min(m, (soft & 1) != 0 ? vs_edge_step(g1, dot(dx, q1.xyz), dot(dy, q1.xyz), delta, t1) : vs_hard_step(g1, t1));
-    m = min(m, (soft & 2) != 0 ? vs_edge_step(g2, dot(dx, q2.xyz), dot(dy, q2.xyz), delta, t2) : vs_hard_step(g2, t2));
-    m = min(m, (soft & 4) != 0 ? vs_edge_step(g3, dot(dx, q3.xyz), dot(dy, q3.xyz), delta, t3) : vs_hard_step(g3, t3));
+    m = min(m, vs_tri_edge(soft, 0, g1, dot(dx, q1.xyz), dot(dy, q1.xyz), delta, t1));
+    m = min(m, vs_tri_edge(soft, 1, g2, dot(dx, q2.xyz), dot(dy, q2.xyz), delta, t2));
+    m = min(m, vs_tri_edge(soft, 2, g3, dot(dx, q3.xyz), dot(dy, q3.xyz), delta, t3));
 #else
     m = min(m, vs_edge_step(g1, dot(dx, q1.xyz), dot(dy, q1.xyz), delta, vs_tie_break(q1.xyz)));
     m = min(m, vs_edge_step(g2, dot(dx, q2.xyz), dot(dy, q2.xyz), delta, vs_tie_break(q2.xyz)));

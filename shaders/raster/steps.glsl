@@ -25,6 +25,16 @@ float vs_hard_step(float g, bool tie) {
     return (g > 0.0 || (g == 0.0 && tie)) ? 1.0 : 0.0;
 }
 
+// the ramp moved one pixel inwards (the farther face of a fold; numpy twin: fragments.inner_step)
+float vs_inner_step(float g, float gx, float gy, float delta) {
+#if STEP == 2
+    return clamp(delta * g - 0.5, 0.0, 1.0);
+#else
+    float w = vs_ramp_width(gx, gy);
+    return w > 0.0 ? clamp(g / w - 0.5, 0.0, 1.0) : (g > 0.0 ? 1.0 : 0.0);
+#endif
+}
+
 float vs_edge_step(float g, float gx, float gy, float delta, bool tie) {
 #if STEP == 0
     return (g > 0.0 || (g == 0.0 && tie)) ? 1.0 : 0.0;

@@ -23,8 +23,10 @@ def test_internal_edges_of_two_triangles():
     side = internal_edges(np.array([[0, 1, 2], [2, 1, 3]]), V)
     np.testing.assert_array_equal(side, [[False, True, False], [True, False, False]])
     # a fold (both run 1->2): only the second (the farther in front-to-back order) is hard
-    fold = internal_edges(np.array([[0, 1, 2], [3, 1, 2]]), V)
+    fold, far = internal_edges(np.array([[0, 1, 2], [3, 1, 2]]), V, return_folds=True)
     np.testing.assert_array_equal(fold, [[False, False, False], [False, True, False]])
+    np.testing.assert_array_equal(far, fold)
+    assert not internal_edges(np.array([[0, 1, 2], [2, 1, 3]]), V, return_folds=True)[1].any()
     # duplicated (unwelded) vertices with the same coordinates are matched
     V2 = np.concatenate([V, V[1:3]])
     np.testing.assert_array_equal(internal_edges(np.array([[0, 1, 2], [5, 4, 3]]), V2), side)
@@ -44,7 +46,12 @@ def test_soft_bits_of_a_closed_mesh():
     # seen from outside (radius 1 at 6 m): 5/12 of the sphere kept, the silhouette ring soft, the rest hard
     assert 0.35 * len(F) < len(out) < 0.5 * len(F)
     n_soft = np.unpackbits(out.soft.astype(np.uint8)[:, None], axis=1).sum()
-    assert 0 < n_soft < 0.2 * 3 * len(out)
+    assert 0 < n_soft < 0.2 * 3 * len(out) and out.soft.max() <= SOFT_ALL  # culled: no folds
+    # without culling the silhouette is a fold: the near face ramps it, the far face's ramp moves in
+    both = build_primitives(Scene(meshes=[Mesh((V - V.mean(0)) / 5.0 + c, F)]), EYE)
+    n_far = np.unpackbits((both.soft >> 3).astype(np.uint8)[:, None], axis=1).sum()
+    n_near = np.unpackbits((both.soft & SOFT_ALL).astype(np.uint8)[:, None], axis=1).sum()
+    assert n_far > 10 and n_near == n_far  # a closed mesh: every soft edge is a fold
     # the soft triangles are the outermost ring as seen from the eye
     cen = out.pos.mean(axis=1)
     ang = np.arccos(cen @ (c / 6.0) / np.linalg.norm(cen, axis=1))
@@ -78,8 +85,8 @@ def bench_case():
 
 
 # measured on the bench scene (160x90 fisheye, 1000 triangles of closed meshes): edge error with
-# culling bstep 0.228, pstep 0.036, gpstep 0.039 (before: 0.089, 0.092); without culling pstep 0.130,
-# gpstep 0.132 (before: 0.280, 0.278)
+# culling bstep 0.228, pstep 0.036, gpstep 0.039 (before: 0.089, 0.092); without culling pstep 0.046,
+# gpstep 0.049 (before: 0.280, 0.278)
 @pytest.mark.parametrize("hsr", ["depth", "front-to-back"])
 def test_closed_mesh_silhouettes_beat_bstep(bench_case, hsr):
     cr, wl, scene, gt = bench_case
@@ -90,7 +97,7 @@ def test_closed_mesh_silhouettes_beat_bstep(bench_case, hsr):
             err[cull, step] = cr.accuracy(cr.frame_of(f), gt, wl.valid)["edge cov err mean"]
     for step in ("pstep", "gpstep"):
         assert err[True, step] < 0.06 and err[True, step] < 0.3 * err[True, "bstep"], err
-        assert err[False, step] < 0.18 and err[False, step] < 0.7 * err[False, "bstep"], err
+        assert err[False, step] < 0.07 and err[False, step] < 0.3 * err[False, "bstep"], err
 
 
 @pytest.mark.gl
@@ -103,7 +110,8 @@ def test_gl_matches_the_reference_with_edge_flags(gl_ctx, bench_case):
     np.testing.assert_array_equal(pack_primitives(prims)[:, 15, 3], prims.soft)
     n = wl.valid.sum()
     with Rasterizer(gl_ctx, wl.dirs, wl.valid, tile=16) as r:
-        for cull, step, hsr in ((True, "pstep", "depth"), (True, "gpstep", "front-to-back"), (False, "pstep", "sum")):
+        for cull, step, hsr in ((True, "pstep", "depth"), (True, "gpstep", "front-to-back"), (False, "pstep", "sum"),
+                                (False, "gpstep", "depth")):
             g = r.render(scene, wl.eye, step, hsr, cull_back=cull)
             ref = rasterize_reference(scene, wl.dirs, wl.valid, wl.eye, step=step, hsr=hsr, cull_back=cull)
             dc = np.abs(g.coverage - ref.coverage)

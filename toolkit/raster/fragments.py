@@ -4,7 +4,8 @@ Works on flat lists of (primitive, pixel) pairs so that every hidden-surface mod
 reduction afterwards. The GLSL twin is ``shaders/raster/fragment.glsl``.
 
 Triangles under pstep/gpstep: the edges whose ``soft`` bit is clear (internal edges of a mesh, see
-:func:`toolkit.raster.primitives.internal_edges`) take the hard, watertight bstep test; the miter cap
+:func:`toolkit.raster.primitives.internal_edges`) take the hard, watertight bstep test, the farther
+face of a fold takes :func:`inner_step` (its ramp one pixel inwards); the miter cap
 only clips outside the triangle (a pixel centre inside all three edges keeps its edge coverage).
 bstep is unchanged.
 """
@@ -36,6 +37,16 @@ def edge_step(g, gx, gy, delta, step: str, ramp: str, tie=None):
     if step == "gpstep":
         return np.clip(delta * g + 0.5, 0.0, 1.0)
     raise ValueError(f"step {step!r} (allowed: {', '.join(STEPS)})")
+
+
+def inner_step(g, gx, gy, delta, step: str, ramp: str):
+    """The ramp of :func:`edge_step` moved one pixel inwards (0 up to half a pixel inside the edge,
+    1 from one and a half): pstep ``clamp(g / w - 1/2, 0, 1)``, gpstep ``clamp(delta g - 1/2, 0, 1)``."""
+    if step == "pstep":
+        w = ramp_width(gx, gy, ramp)
+        ok = w > 0
+        return np.where(ok, np.clip(g / np.where(ok, w, 1.0) - 0.5, 0.0, 1.0), (g > 0).astype(np.float64))
+    return np.clip(delta * g - 0.5, 0.0, 1.0)
 
 
 def evaluate(prims, pi, G, dgx, dgy, delta, *, step="pstep", ramp="grad", miter=True, materials=None):
@@ -79,6 +90,11 @@ def evaluate(prims, pi, G, dgx, dgy, delta, *, step="pstep", ramp="grad", miter=
                 # watertight, each pixel centre to exactly one of the two; boundary edges keep the ramp
                 hard = edge_step(g, None, None, None, "bstep", ramp, tie)
                 mk = np.where((soft >> k) & 1 != 0, mk, hard)
+                far = (soft >> (k + 3)) & 1 != 0
+                if np.any(far):
+                    # the farther face of a fold: its ramp moved one pixel inwards, so that it adds
+                    # nothing where the nearer face's ramp (same edge, same side) is partial
+                    mk = np.where(far, inner_step(g, dot(gxi, nn[:, k]), dot(gyi, nn[:, k]), di, step, ramp), mk)
             m = np.minimum(m, mk)
             ins &= g >= 0
         if miter:

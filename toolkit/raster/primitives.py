@@ -52,7 +52,8 @@ class Primitives:
     width (P,) pixels (line); color (P, 3, 3), normal (P, 3, 3), uv (P, 3, 2) per vertex;
     tangent (P, 2, 3) ``dP/du, dP/dv``; material (P,) int; flags (P,) int; key (P,) metres;
     soft (P,) int: bit ``k`` set where triangle edge ``k`` (``n[:, k]``) is a boundary edge that
-    pstep/gpstep ramp; clear on an internal edge (see :func:`internal_edges`), tested hard.
+    pstep/gpstep ramp; clear on an internal edge (see :func:`internal_edges`), tested hard; bit ``k + 3``:
+    the farther face of a fold, its ramp moved one pixel inwards.
     """
 
     kind: np.ndarray
@@ -221,7 +222,7 @@ def _weld(vertices: np.ndarray) -> np.ndarray:
     return canon
 
 
-def internal_edges(faces: np.ndarray, vertices: np.ndarray) -> np.ndarray:
+def internal_edges(faces: np.ndarray, vertices: np.ndarray, *, return_folds: bool = False):
     """Which edges of the kept, eye-oriented triangles ``faces (P, 3) int`` are internal.
 
     Edge ``k`` of face ``(a, b, c)`` runs from vertex ``k`` to vertex ``k + 1`` (``AB, BC, CA``, the
@@ -229,20 +230,23 @@ def internal_edges(faces: np.ndarray, vertices: np.ndarray) -> np.ndarray:
     run along it in opposite directions: both were kept and, as oriented with ``det > 0``, they lie
     side by side as seen from the eye (no fold). Silhouettes (a neighbour culled, or facing the other
     way so that the two overlap), mesh borders and non-manifold edges are boundary edges, ramped; at a
-    fold (two faces running along the edge in the same direction: the silhouette of a closed mesh drawn
-    without culling) only the first of the two in ``faces`` (the nearer) is ramped and the other one is
-    marked here too, tested hard, so that the ramp outside the silhouette counts once. Vertices are
+    fold (two faces running along the edge in the same direction, on the same side of it as seen: the
+    silhouette of a closed mesh drawn without culling) only the first of the two in ``faces`` (the
+    nearer) is ramped; the other one is marked here too (and in the folds mask): the fragment stage
+    moves its ramp one pixel inwards, so that it adds nothing where the nearer face's ramp is partial
+    (summed, two ramps or a ramp and a hard step over-cover the pixels on the silhouette). Vertices are
     matched by their float64 coordinates (an unwelded mesh with duplicated vertices still finds its
     neighbours; identical coordinates give exactly negated edge values, so a hard test there is
     watertight).
 
-    Returns ``(P, 3) bool``: True where the edge is tested hard.
+    Returns ``(P, 3) bool``: True where the edge is not ramped; with ``return_folds`` also the
+    ``(P, 3) bool`` mask of the farther faces' fold edges (a subset of the first).
     """
     faces = np.asarray(faces, dtype=np.int64)
     P = len(faces)
     out = np.zeros((P, 3), bool)
     if P < 2:
-        return out
+        return (out, out.copy()) if return_folds else out
     ids = _weld(np.asarray(vertices, dtype=np.float64))[faces]
     u = ids.ravel()
     v = ids[:, [1, 2, 0]].ravel()
@@ -266,12 +270,17 @@ def internal_edges(faces: np.ndarray, vertices: np.ndarray) -> np.ndarray:
     inner[i[pair]] = True
     inner[i[pair] + 1] = True
     # a fold (silhouette without culling: both faces on the same side of the edge as seen): the first
-    # face in ``faces`` (the nearer, front to back) keeps the ramp, the other is hard there, so the
-    # pixels outside the silhouette do not get the ramp twice
+    # face in ``faces`` (the nearer, front to back) keeps the ramp, the other one's moves inwards
     inner[i[fold] + 1] = True
     flat = np.zeros(n, bool)
     flat[order] = inner
-    return flat.reshape(P, 3)
+    if not return_folds:
+        return flat.reshape(P, 3)
+    far = np.zeros(n, bool)
+    far[i[fold] + 1] = True
+    fl = np.zeros(n, bool)
+    fl[order] = far
+    return flat.reshape(P, 3), fl.reshape(P, 3)
 
 
 def _face_normals(pos):
@@ -316,8 +325,9 @@ def build_primitives(scene, eye, *, cull_back: bool = False, by_kind: bool = Fal
         row = _empty(P)
         row.update(fields)
         row["kind"][:] = TRI
-        inner = internal_edges(fk, mesh.vertices)
-        row["soft"] = SOFT_ALL - (inner.astype(np.int64) * np.array([1, 2, 4])).sum(axis=1)
+        inner, far = internal_edges(fk, mesh.vertices, return_folds=True)
+        row["soft"] = (SOFT_ALL - (inner.astype(np.int64) * np.array([1, 2, 4])).sum(axis=1)
+                       + (far.astype(np.int64) * np.array([8, 16, 32])).sum(axis=1))
         row["material"][:] = mesh.material
         base = np.asarray(mat.color, dtype=np.float64)
         vcol = mesh.colors if mesh.colors is not None else np.ones((len(mesh.vertices), 3))
