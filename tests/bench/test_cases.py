@@ -42,6 +42,8 @@ def test_dominance_notes_name_winners_and_losers():
 def test_raster_section_at_toy_size(gl_ctx, tmp_path, monkeypatch):
     monkeypatch.setattr(cases_raster, "TIMING_SIZE", (64, 36))
     monkeypatch.setattr(cases_raster, "QUICK_ACCURACY_SIZE", (48, 27))
+    monkeypatch.setattr(cases_raster, "ACCURACY_SIZE", (48, 27))
+    monkeypatch.setattr(cases_raster, "SPP_GRIDS", (1,))
     monkeypatch.setattr(cases_raster, "GT_GRID", 4)
     monkeypatch.setattr(cases_raster, "BENCH_TRIANGLES", 300)
     monkeypatch.setattr(cases_raster, "_sphere_settings", lambda q: [("pstep", "depth", 16), ("bstep", "depth", 16)])
@@ -49,6 +51,9 @@ def test_raster_section_at_toy_size(gl_ctx, tmp_path, monkeypatch):
     monkeypatch.setattr(cases_raster, "QUICK_SPP_GRIDS", (1,))
     cfg = BenchConfig(quick=True, repeat=5, warmup=0, repo=tmp_path, plots_dir=tmp_path / "docs" / "img")
     secs = cases_raster.raster_methods(gl_ctx, cfg)
+    assert len(secs) == 1  # quick: the fisheye workload only
+    cfg_full = BenchConfig(quick=False, repeat=5, warmup=0, repo=tmp_path, plots_dir=tmp_path / "docs" / "img")
+    secs = secs + cases_raster.raster_methods(gl_ctx, cfg_full)[1:]
     assert len(secs) == 2
     for s in secs:
         assert [r["method"] for r in s["rows"]] == ["sphere pstep depth t16", "sphere bstep depth t16", "cube 64",

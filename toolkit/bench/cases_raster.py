@@ -172,7 +172,8 @@ def raster_methods(ctx, cfg) -> list[dict]:
     n_tris = BENCH_TRIANGLES
     acc_size = QUICK_ACCURACY_SIZE if cfg.quick else ACCURACY_SIZE
     sections = []
-    for make in (fisheye_workload, mirror_dome_workload):
+    # the quick run keeps to the fisheye workload (the mirror-dome map needs a bake first)
+    for make in (fisheye_workload,) if cfg.quick else (fisheye_workload, mirror_dome_workload):
         wl_t = make(TIMING_SIZE)
         wl_a = make(acc_size)
         sc_t = bench_scene(n_tris, eye=wl_t.eye)
