@@ -1,9 +1,12 @@
-"""Shared fixtures: a seeded RNG, a GL context with error checks, and CLI running."""
+"""Shared fixtures: a seeded RNG, a GL context with error checks, CLI running, and small copies of the example venues."""
 
 from __future__ import annotations
 
+import copy
+import json
 import logging
 import os
+import shutil
 import sys
 from pathlib import Path
 
@@ -24,6 +27,39 @@ log = logging.getLogger("vstk.tests")
 _TESTS = str(Path(__file__).resolve().parent)
 if _TESTS not in sys.path:
     sys.path.insert(0, _TESTS)
+
+
+VENUES = Path(__file__).resolve().parents[1] / "venues"
+
+
+def venue_dict(name: str) -> dict:
+    from ruamel.yaml import YAML
+
+    return YAML(typ="safe").load((VENUES / f"{name}.yaml").read_text())
+
+
+@pytest.fixture
+def small_venue(tmp_path):
+    """``small_venue(name, size=(160, 90), edit=None, file=None)`` -> (Venue, path).
+
+    Copies ``venues/<name>.yaml`` as JSON into ``tmp_path`` (with its meshes), every projector at
+    ``size``; ``edit(dict)`` may change the dict first.
+    """
+    from toolkit.venue import load_venue
+
+    def make(name, size=(160, 90), edit=None, file=None):
+        d = copy.deepcopy(venue_dict(name))
+        for p in d["projectors"]:
+            p["resolution"] = list(size)
+        if edit is not None:
+            edit(d)
+        if (VENUES / "meshes").is_dir() and not (tmp_path / "meshes").exists():
+            shutil.copytree(VENUES / "meshes", tmp_path / "meshes")
+        path = tmp_path / (file or f"{name}.json")
+        path.write_text(json.dumps(d))
+        return load_venue(path), path
+
+    return make
 
 
 @pytest.fixture
