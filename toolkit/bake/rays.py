@@ -56,13 +56,9 @@ def pixel_centres(size: tuple[int, int], offset: float = 0.5) -> tuple[np.ndarra
 
 
 def _size(size) -> tuple[int, int]:
-    try:
-        width, height = (int(x) for x in size)
-    except Exception as exc:
-        raise InputError(f"resolution {size!r}: expected (width, height)") from exc
-    if width < 1 or height < 1:
-        raise InputError(f"resolution {size!r}: width and height must be >= 1")
-    return width, height
+    from toolkit.projection.base import check_size
+
+    return check_size(size)
 
 
 def pinhole_dirs(camera_matrix: np.ndarray, size: tuple[int, int], distortion=None):

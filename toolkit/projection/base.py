@@ -45,7 +45,8 @@ def aov_scale(fov_type: str, size) -> np.ndarray:
     raise InputError(f"fov_type={fov_type!r}: unknown AOV type (allowed: {', '.join(AOV_TYPES)})")
 
 
-def _size(size):
+def check_size(size) -> tuple[int, int]:
+    """``(width, height)`` as two ints >= 1, or an InputError naming the bad value."""
     try:
         w, h = (int(v) for v in size)
     except Exception as exc:
@@ -53,6 +54,9 @@ def _size(size):
     if w < 1 or h < 1:
         raise InputError(f"size={size!r}: width and height must be >= 1")
     return w, h
+
+
+_size = check_size
 
 
 def pixel_centres(size, rows=None) -> np.ndarray:
