@@ -87,9 +87,10 @@ def _gl_session_ctx():
 def gl_ctx(_gl_session_ctx):
     """The session's standalone EGL context; ``ctx.error`` must be GL_NO_ERROR before and after."""
     ctx = _gl_session_ctx
-    assert ctx.error == "GL_NO_ERROR", f"GL error left over before the test: {ctx.error}"
-    yield ctx
-    err = ctx.error
+    with ctx:  # current for this test, whatever other contexts earlier tests made and released
+        assert ctx.error == "GL_NO_ERROR", f"GL error left over before the test: {ctx.error}"
+        yield ctx
+        err = ctx.error
     assert err == "GL_NO_ERROR", f"GL error after the test: {err}"
 
 

@@ -65,11 +65,10 @@ def run_bench(cfg: BenchConfig, progress: Callable[[str], None] = print) -> dict
     A section that fails is reported as failed with its error in the report (the rest still run);
     nothing is silently skipped.
     """
-    from toolkit.gl import create_context
+    from toolkit.gl import gl_context
 
     t0 = time.perf_counter()
-    ctx = create_context()
-    try:
+    with gl_context() as ctx:
         run = {"machine": machine_info(ctx, cfg.repo), "mode": cfg.mode, "sections": []}
         for sid, fn in _sections():
             if cfg.only and sid not in cfg.only:
@@ -97,5 +96,3 @@ def run_bench(cfg: BenchConfig, progress: Callable[[str], None] = print) -> dict
         paths = write_run(run, cfg.repo)
         run["written"] = {k: str(v) for k, v in paths.items()}
         return run
-    finally:
-        ctx.release()

@@ -38,10 +38,13 @@ def create_context(require: int = REQUIRED_GL_VERSION):
 
 @contextlib.contextmanager
 def gl_context(require: int = REQUIRED_GL_VERSION) -> Iterator["moderngl.Context"]:  # noqa: F821
-    """Context manager around :func:`create_context` that releases the context on exit."""
+    """Context manager around :func:`create_context`: the new context is current inside the block,
+    and on exit it is released and the context that was current before is current again (so a caller's
+    own context keeps working after a library call that made and released one)."""
     ctx = create_context(require)
     try:
-        yield ctx
+        with ctx:  # make current; restores the previously current context on exit
+            yield ctx
     finally:
         ctx.release()
 
