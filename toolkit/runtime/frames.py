@@ -7,8 +7,10 @@ Data flow for one viewer position ``eye``::
                    ->  compensate: linear colour x brightness x blend weight, encoded with the
                        projector's gamma  ->  PNG (8/16-bit) / EXR (linear)
 
-The GL context is passed in; one :class:`toolkit.raster.Rasterizer` per projector is kept, so a new
-eye position only re-renders (maps change with the eye: they are re-uploaded).
+The GL context is passed in. The viewer map changes with the eye, so each call builds one
+:class:`toolkit.raster.Rasterizer` per projector (map upload, derivatives and tile cones) and
+releases it; a live loop that keeps the map on the GPU (``toolkit.maps.gl_pass.ViewerMapPass``
+feeding the rasterizer directly) is not built yet.
 """
 
 from __future__ import annotations
