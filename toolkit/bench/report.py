@@ -57,20 +57,21 @@ def render_markdown(run: dict) -> str:
         "",
         "| machine | |",
         "|---|---|",
-        f"| date | {m.get('date_utc')} |",
-        f"| commit | {m.get('commit', 'unknown')} |",
+        f"| last invocation | {m.get('date_utc')} |",
+        f"| commit of the last invocation | {m.get('commit', 'unknown')} |",
         f"| mode | {run.get('mode')} |",
         f"| CPU | {m.get('cpu')} ({m.get('cores')} cores visible) |",
         f"| memory | {m.get('memory_gib')} GiB |",
         f"| GL renderer | {m.get('gl_renderer', 'no GL context')} |",
         f"| Python / numpy | {m.get('python')} / {m.get('numpy')} |",
-        f"| total bench time | {run.get('elapsed_s', 0):.0f} s |",
+        f"| time of the last invocation | {run.get('elapsed_s', 0):.0f} s (sections: see each) |",
         "",
     ]
     for sec in run["sections"]:
         lines += [f"## {sec['title']}", ""]
         if sec.get("measured"):
-            lines += [f"*Measured {sec['measured']}, {sec.get('mode', '?')} mode, {sec.get('elapsed_s', 0):.0f} s.*", ""]
+            at = f" at commit {sec['commit']}" if sec.get("commit") else ""
+            lines += [f"*Measured {sec['measured']}{at}, {sec.get('mode', '?')} mode, {sec.get('elapsed_s', 0):.0f} s.*", ""]
         if sec.get("intro"):
             lines += [sec["intro"], ""]
         if sec.get("rows"):

@@ -88,6 +88,7 @@ def run_bench(cfg: BenchConfig, progress: Callable[[str], None] = print) -> dict
                 s["group"] = sid
                 s["mode"] = cfg.mode
                 s["measured"] = run["machine"]["date_utc"]
+                s["commit"] = run["machine"].get("commit")
                 run["sections"].append(s)
             progress(f"bench: {sid} done in {time.perf_counter() - ts:.1f} s")
         run["elapsed_s"] = round(time.perf_counter() - t0, 1)
