@@ -25,4 +25,5 @@ bench-quick: setup
 	$(VENV)/bin/vstk bench --quick
 
 lock:
-	$(PY) -m pip freeze --exclude-editable | grep -v '^vstk' > requirements.lock
+	{ echo '# Fully pinned environment for vstk (pip freeze). Regenerate with: make lock'; \
+	  $(PY) -m pip freeze --all --exclude-editable | grep -v -E '^(vstk|pip)=='; } > requirements.lock
