@@ -93,3 +93,23 @@ def test_bench_scene_has_about_n_triangles(n):
     for ax in range(3):
         assert (sc.vertices[:, ax] > 1).any() and (sc.vertices[:, ax] < -1).any()
     assert np.abs(c).max() < 1.0
+
+
+@pytest.mark.parametrize("samples", [0, 4])
+def test_cube_baseline_hides_the_farther_of_two_overlapping_quads(gl_ctx, samples):
+    """Hidden surfaces: a far red quad drawn after a near green one must stay hidden (depth test on)."""
+    d, v = fisheye_map(64, 64, fov_deg=90.0)
+    vn, fn, _ = scene_quad(z=2.0, half=0.6)
+    vf, ff, _ = scene_quad(z=4.0, half=3.0)
+    verts = np.concatenate([vn, vf])
+    faces = np.concatenate([fn, ff + 4])  # near first, far last: without a depth test the far one wins
+    cols = np.concatenate([np.tile([0.0, 1.0, 0.0], (4, 1)), np.tile([1.0, 0.0, 0.0], (4, 1))])
+    cb = CubeFaceBaseline(gl_ctx, 128, samples, d.astype(np.float32), v)
+    cb.set_scene(verts, faces, cols, np.zeros(3))
+    cb.render()
+    fr = cb.read()
+    centre = (slice(28, 36), slice(28, 36))  # looking down +Z through the near quad
+    np.testing.assert_allclose(fr.color[centre], np.broadcast_to([0.0, 1.0, 0.0], (8, 8, 3)), atol=2 / 255)
+    gt = raycast_render(verts, faces, cols, d[:, :, None, :], v[:, :, None], np.zeros(3))
+    # nearest-sampled depth: off by at most the depth change across half a 128-px face texel
+    np.testing.assert_allclose(fr.depth[centre], gt.depth[centre], rtol=2e-3)

@@ -67,6 +67,37 @@ def interpolate_map(dirs: np.ndarray, valid: np.ndarray, offsets_px: np.ndarray)
     return out, ok
 
 
+def interpolate_map_at(dirs: np.ndarray, valid: np.ndarray, ys: np.ndarray, xs: np.ndarray,
+                       offsets_px: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`interpolate_map` for the pixels ``(ys, xs)`` only (any equal shapes ``S``).
+
+    Returns ``dirs S + (k, 3)`` and ``valid S + (k,)``; the same values as the full map's at those pixels.
+    """
+    h, w = valid.shape
+    ys = np.asarray(ys)
+    xs = np.asarray(xs)
+    vf = valid.astype(np.float64)
+    out = np.zeros(ys.shape + (len(offsets_px), 3))
+    ok = np.zeros(ys.shape + (len(offsets_px),), dtype=bool)
+    for j, (dx, dy) in enumerate(offsets_px):
+        x = np.clip(xs + dx, 0, w - 1)
+        y = np.clip(ys + dy, 0, h - 1)
+        x0 = np.clip(np.floor(x).astype(int), 0, w - 2 if w > 1 else 0)
+        y0 = np.clip(np.floor(y).astype(int), 0, h - 2 if h > 1 else 0)
+        x1 = np.minimum(x0 + 1, w - 1)
+        y1 = np.minimum(y0 + 1, h - 1)
+        fx = (x - x0)[..., None]
+        fy = (y - y0)[..., None]
+        d = (dirs[y0, x0] * (1 - fx) * (1 - fy) + dirs[y0, x1] * fx * (1 - fy)
+             + dirs[y1, x0] * (1 - fx) * fy + dirs[y1, x1] * fx * fy)
+        v = vf[y0, x0] * vf[y0, x1] * vf[y1, x0] * vf[y1, x1] > 0
+        n = np.linalg.norm(d, axis=-1, keepdims=True)
+        v &= n[..., 0] > 1e-12
+        out[..., j, :] = np.where(v[..., None], d / np.maximum(n, 1e-12), 0.0)
+        ok[..., j] = v & valid[ys, xs]
+    return out, ok
+
+
 def raycast_render(
     vertices: np.ndarray,
     faces: np.ndarray,
@@ -196,7 +227,7 @@ void main() {
     vec4 c = texture(faces_color, vec3(uv, float(f)));
     vec4 z = texture(faces_depth, vec3(uv, float(f)));
     outc[i] = c;
-    outz[i] = z.a > 0.0 ? z.r / z.a : 0.0;
+    outz[i] = z.a > 0.0 ? z.r : 0.0;
 }
 """
 
@@ -225,8 +256,11 @@ class CubeFaceBaseline:
         n = face_size
         self.tex_color = ctx.texture_array((n, n, 6), 4, dtype="f1")
         self.tex_depth = ctx.texture_array((n, n, 6), 4, dtype="f4")
+        # colour (and coverage) bilinear, as dome tools resample; depth nearest: a bilinear mix of two
+        # surfaces at an occlusion boundary is a distance neither has (0.27 m mean error here)
+        self.tex_color.filter = (0x2601, 0x2601)  # GL_LINEAR
+        self.tex_depth.filter = (0x2600, 0x2600)  # GL_NEAREST
         for t in (self.tex_color, self.tex_depth):
-            t.filter = (0x2601, 0x2601)  # GL_LINEAR
             t.repeat_x = t.repeat_y = False
         self.fbo_ms = ctx.framebuffer(
             color_attachments=[
@@ -266,7 +300,11 @@ class CubeFaceBaseline:
         """Render the six faces and resample them into the map (results stay on the GPU)."""
         ctx = self.ctx
         n = self.face_size
-        ctx.enable(0x0B71)  # GL_DEPTH_TEST
+        import moderngl
+
+        # moderngl's enable() takes its own flags, not GL enums (0x0B71 enabled BLEND and no depth test)
+        ctx.disable(moderngl.BLEND)
+        ctx.enable(moderngl.DEPTH_TEST)
         for f, axes in enumerate(_FACE_AXES):
             self.prog["face_from_map"].write(np.asarray(axes, dtype=np.float32).T.copy().tobytes())
             self.fbo_ms.use()
@@ -278,7 +316,7 @@ class CubeFaceBaseline:
             self.tex_color.write(self._sc, viewport=(0, 0, f, n, n, 1))
             self.fbo_resolve.read_into(self._sd, viewport=(0, 0, n, n), components=4, attachment=1, dtype="f4")
             self.tex_depth.write(self._sd, viewport=(0, 0, f, n, n, 1))
-        ctx.disable(0x0B71)
+        ctx.disable(moderngl.DEPTH_TEST)
         self.tex_color.use(0)
         self.tex_depth.use(1)
         self.resample["faces_color"].value = 0
