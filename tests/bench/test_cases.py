@@ -39,10 +39,43 @@ def test_dominance_notes_name_winners_and_losers():
     assert "NO sphere setting" in notes[1]
 
 
+def test_accuracy_on_blocks_keeps_neighbourhoods_inside_each_block():
+    valid = np.ones((2, 4, 4), bool)
+    gt = Frame(color=np.zeros((2, 4, 4, 3)), coverage=np.ones((2, 4, 4)), depth=np.ones((2, 4, 4)))
+    fr = Frame(color=np.zeros((2, 4, 4, 3)), coverage=np.ones((2, 4, 4)), depth=np.ones((2, 4, 4)))
+    fr.coverage[0, 1, 1] = 0.5  # inner pixel of block 0: a seam
+    fr.coverage[1, 0, 0] = 0.5  # a block border pixel: no full 3x3 neighbourhood inside its block
+    a = cases_raster.accuracy(fr, gt, valid)
+    assert a["seam px"] == 1 and a["edge px"] == 0
+
+
+def test_sampled_blocks_give_the_full_frames_values():
+    """The ground truth and the ray caster on sampled blocks equal the full-map values at those pixels."""
+    from toolkit.bench.baselines import interpolate_map, interpolate_map_at, raycast_render, subpixel_offsets
+    from toolkit.bench.scenes import bench_scene
+
+    wl = cases_raster.fisheye_workload((48, 32))
+    ys, xs = cases_raster.accuracy_blocks(wl.valid, 0.5, block=8)
+    assert ys.shape[1:] == (8, 8) and 1 <= ys.shape[0] <= 12
+    assert len({(int(y), int(x)) for y, x in zip(ys[:, 0, 0], xs[:, 0, 0])}) == ys.shape[0]  # distinct blocks
+    sc = bench_scene(300)
+    d, ok = wl.sample_dirs(2)
+    full = raycast_render(sc.vertices, sc.faces, sc.colors, d, ok, wl.eye)
+    blk = cases_raster.raycast_blocks(sc, wl, 2, ys, xs)
+    np.testing.assert_allclose(blk.coverage, full.coverage[ys, xs])
+    np.testing.assert_allclose(blk.color, full.color[ys, xs], atol=1e-6)
+    off = subpixel_offsets(3)
+    da, oka = interpolate_map(wl.dirs, wl.valid, off)
+    db, okb = interpolate_map_at(wl.dirs, wl.valid, ys, xs, off)
+    np.testing.assert_array_equal(okb, oka[ys, xs])
+    np.testing.assert_allclose(db, da[ys, xs], atol=1e-12)
+
+
 def test_raster_section_at_toy_size(gl_ctx, tmp_path, monkeypatch):
     monkeypatch.setattr(cases_raster, "TIMING_SIZE", (64, 36))
-    monkeypatch.setattr(cases_raster, "QUICK_ACCURACY_SIZE", (48, 27))
-    monkeypatch.setattr(cases_raster, "ACCURACY_SIZE", (48, 27))
+    monkeypatch.setattr(cases_raster, "BLOCK_PX", 8)
+    monkeypatch.setattr(cases_raster, "ACCURACY_FRACTION", 0.5)
+    monkeypatch.setattr(cases_raster, "QUICK_ACCURACY_FRACTION", 0.5)
     monkeypatch.setattr(cases_raster, "SPP_GRIDS", (1,))
     monkeypatch.setattr(cases_raster, "GT_GRID", 4)
     monkeypatch.setattr(cases_raster, "BENCH_TRIANGLES", 300)

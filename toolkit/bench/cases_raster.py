@@ -1,8 +1,14 @@
 """Rasterization: the visual-sphere rasterizer's settings against the classic baselines, same run.
 
 Workloads: a 180-degree fisheye map and a baked mirror-dome viewer map (no analytic inverse), a
-~100k-triangle scene filling every direction. Timing at 1280x720; accuracy at a reduced resolution
-(the same for every method) against Open3D ray casting at 16x16 samples per pixel.
+~100k-triangle scene filling every direction. Timing and accuracy come from the same frames at
+1280x720: the accuracy is measured on a fixed random sample of 32x32-pixel blocks of the timed map
+(the same blocks for every method) against Open3D ray casting at 16x16 samples per pixel there.
+
+Why blocks of the timed map and not a smaller map: a method's accuracy depends on its sampling
+density relative to the map (a 512-pixel cube face is 1.4 samples per map pixel at 1280x720 but 5.7 at
+320x180) and on the size of the triangles in pixels (about 4 px at 1280x720, 1 px at 320x180), so a
+reduced map measures a different workload than the one timed.
 """
 
 from __future__ import annotations
@@ -11,13 +17,15 @@ import dataclasses
 
 import numpy as np
 
-from toolkit.bench.baselines import CubeFaceBaseline, Frame, interpolate_map, raycast_render, subpixel_offsets
+from toolkit.bench.baselines import (CubeFaceBaseline, Frame, interpolate_map, interpolate_map_at, raycast_render,
+                                     subpixel_offsets)
 from toolkit.bench.runner import time_it
 from toolkit.bench.scenes import ArrayScene, bench_scene
 
 TIMING_SIZE = (1280, 720)
-ACCURACY_SIZE = (320, 180)
-QUICK_ACCURACY_SIZE = (160, 90)
+BLOCK_PX = 32
+ACCURACY_FRACTION = 1 / 8        # of the map's blocks (full run)
+QUICK_ACCURACY_FRACTION = 1 / 40
 GT_GRID = 16
 BENCH_TRIANGLES = 100_000
 TRIANGLE_COUNTS = (1_000, 10_000, 100_000, 1_000_000)
@@ -31,6 +39,12 @@ class Workload:
     valid: np.ndarray
     eye: np.ndarray
     sample_dirs: callable  # (n) -> (dirs (H, W, n*n, 3), valid (H, W, n*n))
+    sample_dirs_at: callable  # (n, ys, xs) -> (dirs (K, n*n, 3), valid (K, n*n)) for pixels (ys, xs) (K,)
+
+
+def _subpixel_st(ys, xs, off, size):
+    w, h = size
+    return np.stack([(xs[..., None] + 0.5 + off[:, 0]) / w, (ys[..., None] + 0.5 + off[:, 1]) / h], axis=-1)
 
 
 def fisheye_workload(size) -> Workload:
@@ -41,13 +55,15 @@ def fisheye_workload(size) -> Workload:
     w, h = size
 
     def sample(n):
-        off = subpixel_offsets(n)
         ys, xs = np.mgrid[0:h, 0:w].astype(np.float64)
-        st = np.stack([(xs[..., None] + 0.5 + off[:, 0]) / w, (ys[..., None] + 0.5 + off[:, 1]) / h], axis=-1)
-        d, ok = model.unproject(st, size)
+        d, ok = model.unproject(_subpixel_st(ys, xs, subpixel_offsets(n), size), size)
         return d, ok & valid[..., None]
 
-    return Workload("fisheye 180°", dirs, valid, np.zeros(3), sample)
+    def sample_at(n, ys, xs):
+        d, ok = model.unproject(_subpixel_st(ys.astype(np.float64), xs.astype(np.float64), subpixel_offsets(n), size), size)
+        return d, ok & valid[ys, xs][:, None]
+
+    return Workload("fisheye 180°", dirs, valid, np.zeros(3), sample, sample_at)
 
 
 def mirror_dome_workload(size) -> Workload:
@@ -64,7 +80,29 @@ def mirror_dome_workload(size) -> Workload:
     eye = np.asarray(v.viewer.position, dtype=np.float64)
     dirs, valid = viewer_map(bake.world_position, bake.hit, eye, normals=bake.surface_normal)
     return Workload("mirror dome (baked)", dirs, valid, eye,
-                    lambda n: interpolate_map(dirs, valid, subpixel_offsets(n)))
+                    lambda n: interpolate_map(dirs, valid, subpixel_offsets(n)),
+                    lambda n, ys, xs: interpolate_map_at(dirs, valid, ys, xs, subpixel_offsets(n)))
+
+
+def accuracy_blocks(valid: np.ndarray, fraction: float, block: int = BLOCK_PX, seed: int = 11):
+    """A fixed random sample of ``block x block`` blocks of the map that hold valid pixels.
+
+    Returns ``(ys, xs)``, each ``(K, block, block) int``: the pixel rows and columns of the blocks.
+    """
+    h, w = valid.shape
+    by, bx = np.mgrid[0:h // block, 0:w // block]
+    by, bx = by.ravel(), bx.ravel()
+    has = np.array([valid[y * block:(y + 1) * block, x * block:(x + 1) * block].any() for y, x in zip(by, bx)])
+    cand = np.flatnonzero(has)
+    k = max(1, min(len(cand), int(round(fraction * len(by)))))
+    pick = np.sort(np.random.default_rng(seed).choice(cand, size=k, replace=False))
+    oy, ox = np.mgrid[0:block, 0:block]
+    return by[pick, None, None] * block + oy, bx[pick, None, None] * block + ox
+
+
+def take_blocks(fr: Frame, ys, xs) -> Frame:
+    """The pixels of the blocks ``(ys, xs)`` of a full frame: arrays ``(K, B, B, ...)``."""
+    return Frame(color=fr.color[ys, xs], coverage=fr.coverage[ys, xs], depth=fr.depth[ys, xs])
 
 
 def raster_scene(sc: ArrayScene):
@@ -79,13 +117,17 @@ def frame_of(res) -> Frame:
 
 
 def accuracy(fr: Frame, gt: Frame, valid: np.ndarray) -> dict:
-    """Edge coverage error (mean, max), colour PSNR, depth error and seam pixels against ``gt``."""
+    """Edge coverage error (mean, max), colour PSNR, depth error and seam pixels against ``gt``.
+
+    Arrays are one map ``(H, W)`` or a stack of blocks ``(K, B, B)`` (neighbourhoods stay inside a block).
+    """
     from scipy.ndimage import minimum_filter
 
     edge = valid & (gt.coverage > 0) & (gt.coverage < 1)
     cov_err = np.abs(fr.coverage - gt.coverage)
     full = valid & (gt.coverage == 1.0)
-    inner = full & (minimum_filter(np.where(full, 1.0, 0.0), size=3, mode="constant") == 1.0)
+    size = (1, 3, 3) if valid.ndim == 3 else 3
+    inner = full & (minimum_filter(np.where(full, 1.0, 0.0), size=size, mode="constant") == 1.0)
     mse = float(np.mean((fr.color[valid] - gt.color[valid]) ** 2)) if valid.any() else 0.0
     dmask = full & (fr.coverage > 0.5)
     return {
@@ -165,49 +207,72 @@ def _call(methods: Methods, family, args) -> Frame:
     return getattr(methods, family)(*args)
 
 
+def raycast_blocks(sc: ArrayScene, wl: Workload, grid: int, ys, xs) -> Frame:
+    """Ray cast ``grid x grid`` samples per pixel for the pixels of the blocks ``(ys, xs) (K, B, B)`` only."""
+    K, B, _ = ys.shape
+    d, ok = wl.sample_dirs_at(grid, ys.ravel(), xs.ravel())
+    fr = raycast_render(sc.vertices, sc.faces, sc.colors, d.reshape(K * B, B, -1, 3), ok.reshape(K * B, B, -1), wl.eye)
+    return Frame(color=fr.color.reshape(K, B, B, 3), coverage=fr.coverage.reshape(K, B, B),
+                 depth=fr.depth.reshape(K, B, B))
+
+
 def raster_methods(ctx, cfg) -> list[dict]:
-    """ms/frame at 1280x720 and accuracy at 320x180 for every method x setting, both workloads."""
+    """ms/frame at 1280x720 for every method x setting, both workloads, and the accuracy of the same
+    frames on a fixed sample of blocks against a 16x16 ray cast."""
     from toolkit.bench.plots import plot_error_vs_time
 
     n_tris = BENCH_TRIANGLES
-    acc_size = QUICK_ACCURACY_SIZE if cfg.quick else ACCURACY_SIZE
+    fraction = QUICK_ACCURACY_FRACTION if cfg.quick else ACCURACY_FRACTION
     sections = []
     # the quick run keeps to the fisheye workload (the mirror-dome map needs a bake first)
     for make in (fisheye_workload,) if cfg.quick else (fisheye_workload, mirror_dome_workload):
-        wl_t = make(TIMING_SIZE)
-        wl_a = make(acc_size)
-        sc_t = bench_scene(n_tris, eye=wl_t.eye)
-        sc_a = bench_scene(n_tris, eye=wl_a.eye)
-        # ground truth: 16 x 16 samples per pixel, ray cast
-        d, ok = wl_a.sample_dirs(GT_GRID)
-        gt = raycast_render(sc_a.vertices, sc_a.faces, sc_a.colors, d, ok, wl_a.eye)
-        del d, ok
-        m_t = Methods(ctx, wl_t, sc_t, cfg.quick)
-        m_a = Methods(ctx, wl_a, sc_a, cfg.quick)
+        wl = make(TIMING_SIZE)
+        sc = bench_scene(n_tris, eye=wl.eye)
+        ys, xs = accuracy_blocks(wl.valid, fraction)
+        valid_b = wl.valid[ys, xs]
+        # ground truth: 16 x 16 samples per pixel, ray cast, on the sampled blocks
+        gt = raycast_blocks(sc, wl, GT_GRID, ys, xs)
+        methods = Methods(ctx, wl, sc, cfg.quick)
         rows = []
         for family, label, args in _all_methods(cfg.quick):
             heavy = family == "raycast" and args[0] >= 4
-            t = time_it(lambda: _call(m_t, family, args), repeat=cfg.repeat, warmup=1, budget_s=60 if heavy else 120)
-            acc = accuracy(_call(m_a, family, args), gt, wl_a.valid)
+            last = {}
+
+            def run(family=family, args=args, last=last):
+                last["frame"] = _call(methods, family, args)
+
+            # the ray caster has nothing to compile or warm: its first (1 spp) run warms the process
+            warm = 0 if family == "raycast" and args[0] > 1 else cfg.warmup
+            t = time_it(run, repeat=cfg.repeat, warmup=warm, budget_s=60 if heavy else 120)
+            if family == "raycast":  # per pixel independent: the sampled pixels alone give the same values
+                fr_b = raycast_blocks(sc, wl, args[0], ys, xs)
+            else:
+                fr_b = take_blocks(last["frame"], ys, xs)
+            acc = accuracy(fr_b, gt, valid_b)
             rows.append({"method": label, "family": family, "median_ms": t.median_ms,
                          "min–max": f"{t.min_ms:.0f}–{t.max_ms:.0f}", "runs": len(t.runs_ms), **acc})
-        m_t.release()
-        m_a.release()
-        slug = "fisheye" if "fisheye" in wl_t.name else "mirror_dome"
+        methods.release()
+        slug = "fisheye" if "fisheye" in wl.name else "mirror_dome"
         plot = cfg.plots_dir / f"raster_{slug}_edge_error_vs_ms.png"
         pts = [{"label": r["method"].replace("sphere ", "").replace("ray cast ", "rc "), "family": r["family"],
                 "median_ms": r["median_ms"], "err": r["edge cov err mean"]} for r in rows]
-        plot_error_vs_time(plot, f"{wl_t.name}: edge coverage error vs time ({n_tris // 1000}k triangles)", pts,
+        plot_error_vs_time(plot, f"{wl.name}: edge coverage error vs time ({n_tris // 1000}k triangles)", pts,
                            "err", "mean edge-pixel coverage error (vs 16x16 ray cast)")
         notes = _dominance_notes(rows)
+        w, h = TIMING_SIZE
         sections.append({
             "id": f"raster_{slug}",
-            "title": f"Rasterization methods — {wl_t.name} map, {sc_t.n_triangles} triangles",
-            "intro": f"ms/frame (with readback to numpy) at {TIMING_SIZE[0]}x{TIMING_SIZE[1]}; accuracy at "
-                     f"{acc_size[0]}x{acc_size[1]} against ray casting at {GT_GRID}x{GT_GRID} samples per "
-                     "pixel (for the baked map the sub-pixel directions are bilinear in the map). 'seam px': interior "
-                     "pixels (3x3 neighbourhood fully covered in the ground truth) whose coverage is not 1 ± 0.01.",
-            "columns": ["method", "median_ms", "min–max", "runs", "edge cov err mean", "edge cov err max",
+            "title": f"Rasterization methods — {wl.name} map, {sc.n_triangles} triangles",
+            "intro": f"ms/frame (with readback to numpy) at {w}x{h}. Accuracy of the same {w}x{h} frames on "
+                     f"{ys.shape[0]} random {BLOCK_PX}x{BLOCK_PX} blocks ({int(valid_b.sum())} valid pixels, the "
+                     f"same blocks for every method) against ray casting at {GT_GRID}x{GT_GRID} samples per "
+                     "pixel (for the baked map the sub-pixel directions are bilinear in the map); measuring at "
+                     "the timed resolution keeps each method's sampling density and the triangles' size in "
+                     "pixels those of the timed workload. 'seam px': pixels whose 3x3 neighbourhood is fully "
+                     "covered in the ground truth but whose coverage is not 1 ± 0.01. Ray casting is timed "
+                     "without a warm-up run of its own at 4 and 16 spp (nothing to compile; the 1 spp runs "
+                     "come first).",
+            "columns": ["method", "median_ms", "min–max", "runs", "edge px", "edge cov err mean", "edge cov err max",
                         "empty/interior exact %", "PSNR dB", "depth err mean (m)", "seam px"],
             "rows": rows,
             "plots": [str(plot.relative_to(cfg.repo / "docs")) if plot.is_relative_to(cfg.repo / "docs") else str(plot)],
