@@ -23,3 +23,23 @@ float vstk_brightness_q(float path_m, float cos_inc, float rho2, bool inverse_sq
     if (vignetting > 0.0) q /= max(1.0 - vignetting * rho2, 1e-3);
     return q;
 }
+
+// The packed map-only input (one RGBA32UI texel a pixel; numpy twin: toolkit/maps/gl_pass.py
+// pack_viewer_input() / oct_decode()): .xyz = the float32 bits of S, .w = the lit-side normal as two
+// snorm16 octahedral coordinates (x in the low half), or VSTK_UNLIT where the pixel is not lit.
+// packSnorm2x16 never yields -32768, so the marker is no normal.
+const uint VSTK_UNLIT = 0x80008000u;
+
+// Octahedral decode of a packed normal: the direction, not unit length (only dot-product signs use it).
+vec3 vstk_oct_decode(uint w) {
+    vec2 f = unpackSnorm2x16(w);
+    vec3 n = vec3(f, 1.0 - abs(f.x) - abs(f.y));
+    if (n.z < 0.0) n.xy = (1.0 - abs(n.yx)) * vec2(n.x >= 0.0 ? 1.0 : -1.0, n.y >= 0.0 ? 1.0 : -1.0);
+    return n;
+}
+
+// vstk_viewer_dir for one packed texel: vec4(0) where unlit.
+vec4 vstk_viewer_dir_packed(uvec4 t, vec3 eye, bool use_normal) {
+    if (t.w == VSTK_UNLIT) return vec4(0.0);
+    return vstk_viewer_dir(uintBitsToFloat(t.xyz), eye, vstk_oct_decode(t.w), use_normal);
+}

@@ -1,5 +1,6 @@
 #version 430
-// Fragment variant of maps/viewer_map.comp: one full-screen pass, same inputs and outputs.
+// Fragment variant of maps/viewer_map.comp: one full-screen pass, same inputs and outputs (the full
+// map + brightness recompute; the per-move update is maps/viewer_map_only.frag).
 #include "maps/viewer.glsl"
 layout(binding = 0) uniform sampler2D u_world;       // S.xyz, path length (> 0 where lit)
 layout(binding = 1) uniform sampler2D u_normal_cos;  // n.xyz, incidence cosine

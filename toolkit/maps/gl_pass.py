@@ -1,11 +1,17 @@
-"""GPU viewer map + brightness: one full-screen pass per projector per viewer move.
+"""GPU viewer map: one map-only pass per projector per viewer move; the brightness mask once.
 
-:class:`ViewerMapPass` uploads a projector's baked passes once (world position, normals, path
-length, incidence cosine) and ``update(eye)`` recomputes, on the GPU, the perspective map
-``normalize(S - O) W'`` (eq. 34a) and the brightness mask (eq. 34b) into two float textures that
-the rasterizer can sample directly (``map_texture``: RGBA32F = v.xyz, valid; ``brightness_texture``:
-R32F). The numpy references are :func:`toolkit.maps.viewer.viewer_map` / ``brightness_mask``.
-The GL context is passed in; nothing here holds one.
+:class:`ViewerMapPass` uploads a projector's baked passes once and computes the brightness mask
+(eq. 34b; it does not depend on the eye) once, at construction, with the float64 reference
+:func:`toolkit.maps.viewer.brightness_mask`. ``update(eye)`` then recomputes on the GPU only the
+perspective map ``normalize(S - O) W'`` (eq. 34a). Outputs, as float textures the rasterizer can
+sample directly: ``map_texture`` RGBA32F = v.xyz, valid; ``brightness_texture`` R32F.
+
+The per-move pass is as cheap as llvmpipe allows (measured, see ``toolkit/bench/cases_live.py``):
+one RGBA32UI input texel a pixel (S as float32 bits + the lit-side normal as a 2 x snorm16
+octahedral word, or an "unlit" marker), one RGBA32F output, drawn over the lit 8x8-pixel tile
+spans only (unlit tiles are cleared once and never touched again). ``update(eye, brightness=True)``
+runs the full map + brightness pass instead (the GLSL brightness twin, two RGBA32F inputs and two
+outputs; kept for parity tests and the benchmark). The GL context is passed in; nothing here holds one.
 """
 
 from __future__ import annotations
@@ -16,14 +22,86 @@ from toolkit.errors import InputError
 from toolkit.gl import load_shader, shader_source
 from toolkit.maps.viewer import MIN_COS, _eye, brightness_mask
 
-#: ``fragment``: one full-screen triangle into two render targets (the default; llvmpipe runs it
-#: faster); ``compute``: one compute dispatch writing two images.
+#: ``fragment``: fragment passes (the default; llvmpipe runs them faster); ``compute``: compute dispatches.
 MODES = ("fragment", "compute")
 LOCAL_SIZE = (64, 1)  # fastest of 16x16, 8x8, 32x4, 64x1, 128x1 on llvmpipe
+#: the packed-normal word of an unlit pixel (``VSTK_UNLIT`` in shaders/maps/viewer.glsl)
+UNLIT = 0x80008000
+#: edge of the tiles whose runs (spans) the map-only fragment pass draws, pixels
+SPAN_TILE = 8
+
+
+def oct_encode(normals) -> np.ndarray:
+    """Directions ``(..., 3)`` to octahedral words ``(...,) uint32`` (2 x snorm16, x in the low half).
+
+    The numpy twin of the packing ``vstk_oct_decode`` reads; the zero vector encodes as +Z.
+    Quantization error: under 1e-4 rad.
+    """
+    n = np.asarray(normals, dtype=np.float64)
+    l1 = np.abs(n).sum(axis=-1)
+    p = n / np.where(l1 > 0, l1, 1.0)[..., None]
+    x, y, z = p[..., 0], p[..., 1], p[..., 2]
+    sx, sy = np.where(x >= 0, 1.0, -1.0), np.where(y >= 0, 1.0, -1.0)
+    fx = np.where(z < 0, (1.0 - np.abs(y)) * sx, x)
+    fy = np.where(z < 0, (1.0 - np.abs(x)) * sy, y)
+    qx = np.round(np.clip(fx, -1.0, 1.0) * 32767.0).astype(np.int64) & 0xFFFF
+    qy = np.round(np.clip(fy, -1.0, 1.0) * 32767.0).astype(np.int64) & 0xFFFF
+    return (qx | (qy << 16)).astype(np.uint32)
+
+
+def oct_decode(words) -> np.ndarray:
+    """Octahedral words ``(...,) uint32`` to directions ``(..., 3)`` float64, not unit length.
+
+    The numpy twin of ``vstk_oct_decode`` (``unpackSnorm2x16``: ``clamp(q / 32767, -1, 1)``).
+    """
+    w = np.asarray(words, dtype=np.uint32).astype(np.int64)
+    q = np.stack([w & 0xFFFF, (w >> 16) & 0xFFFF], axis=-1)
+    f = np.clip(np.where(q >= 0x8000, q - 0x10000, q) / 32767.0, -1.0, 1.0)
+    z = 1.0 - np.abs(f[..., 0]) - np.abs(f[..., 1])
+    sx, sy = np.where(f[..., 0] >= 0, 1.0, -1.0), np.where(f[..., 1] >= 0, 1.0, -1.0)
+    x = np.where(z < 0, (1.0 - np.abs(f[..., 1])) * sx, f[..., 0])
+    y = np.where(z < 0, (1.0 - np.abs(f[..., 0])) * sy, f[..., 1])
+    return np.stack([x, y, z], axis=-1)
+
+
+def pack_viewer_input(world_position, valid, normals=None) -> np.ndarray:
+    """The map-only pass's input: ``(H, W, 4) uint32`` = float32 bits of S, octahedral normal word.
+
+    Unlit pixels hold S = 0 and the word :data:`UNLIT`; without normals a lit pixel's word is 0.
+    """
+    ok = np.asarray(valid, dtype=bool)
+    s = np.where(ok[..., None], np.asarray(world_position, dtype=np.float64), 0.0).astype(np.float32)
+    out = np.empty(ok.shape + (4,), dtype=np.uint32)
+    out[..., :3] = s.view(np.uint32)
+    word = np.zeros(ok.shape, dtype=np.uint32) if normals is None else oct_encode(normals)
+    out[..., 3] = np.where(ok, word, np.uint32(UNLIT))
+    return out
+
+
+def lit_spans(valid, tile: int = SPAN_TILE) -> np.ndarray:
+    """Triangles ``(n, 6, 2) float32`` in pixels covering every tile that holds a lit pixel.
+
+    Per row of ``tile x tile`` tiles, each run of tiles with a lit pixel becomes one rectangle
+    (two triangles), clipped to the picture.
+    """
+    ok = np.asarray(valid, dtype=bool)
+    h, w = ok.shape
+    ty, tx = -(-h // tile), -(-w // tile)
+    pad = np.zeros((ty * tile, tx * tile), dtype=bool)
+    pad[:h, :w] = ok
+    lit = pad.reshape(ty, tile, tx, tile).any(axis=(1, 3))
+    edges = np.diff(np.pad(lit, ((0, 0), (1, 1))).astype(np.int8), axis=1)
+    rows, x0 = np.nonzero(edges == 1)
+    _, x1 = np.nonzero(edges == -1)  # row-major: the i-th end closes the i-th start
+    xa, xb = x0 * tile, np.minimum(x1 * tile, w)
+    ya, yb = rows * tile, np.minimum((rows + 1) * tile, h)
+    tri = np.stack([np.stack([xa, ya], -1), np.stack([xb, ya], -1), np.stack([xb, yb], -1),
+                    np.stack([xa, ya], -1), np.stack([xb, yb], -1), np.stack([xa, yb], -1)], axis=1)
+    return tri.astype(np.float32).reshape(-1, 6, 2)
 
 
 class ViewerMapPass:
-    """Viewer map and brightness of one projector on the GPU.
+    """Viewer map of one projector on the GPU, with its brightness mask computed once.
 
     Parameters
     ----------
@@ -31,6 +109,8 @@ class ViewerMapPass:
     world_position : (H, W, 3) float
     valid : (H, W) bool
     normals : (H, W, 3) float, optional -- mask points whose lit side faces away from the eye
+        (packed to a 16-bit octahedral normal: the mask follows float64 except where the eye lies
+        within ~1e-4 rad of a point's tangent plane)
     path_length : (H, W) float metres, optional -- needed for ``inverse_square``
     cos_incidence : (H, W) float, optional -- include the incidence term
     inverse_square : bool; vignetting : float in [0, 1]; principal_point : (cx, cy) pixels
@@ -40,14 +120,17 @@ class ViewerMapPass:
         multi-projector venue passes the common one (``q_common * lumens`` of ``compute_maps``) so
         all projectors are compensated to the same level.
 
-    ``update`` recomputes both outputs; the brightness does not depend on the eye (its
-    values never change between updates), so a caller may read it once.
+    ``brightness_texture`` (and :attr:`brightness`, float64) are filled at construction and never
+    change; ``update`` recomputes only ``map_texture``. :attr:`counts` says how many map and
+    brightness computations ran (``brightness`` stays 1 unless ``update(..., brightness=True)``).
     """
 
     def __init__(self, ctx, world_position, valid, *, normals=None, path_length=None, cos_incidence=None,
                  inverse_square: bool = True, vignetting: float = 0.0, principal_point=None,
                  min_cos: float = MIN_COS, rotation=None, local_size: tuple[int, int] = LOCAL_SIZE,
                  mode: str = "fragment", q_max: float | None = None):
+        import moderngl
+
         if mode not in MODES:
             raise InputError(f"ViewerMapPass mode {mode!r}: allowed {', '.join(MODES)}")
         wp = np.asarray(world_position, dtype=np.float64)
@@ -55,40 +138,27 @@ class ViewerMapPass:
         h, w = ok.shape
         self.ctx = ctx
         self.size = (w, h)
+        self.mode = mode
         inverse_square = bool(inverse_square and path_length is not None)
         path = np.zeros((h, w)) if path_length is None else np.asarray(path_length, dtype=np.float64)
-        # q_max does not depend on the eye: the float64 reference computes it once
-        _, self.q_max = brightness_mask(path, ok, cos_incidence=cos_incidence, inverse_square=inverse_square,
-                                        vignetting=vignetting, principal_point=principal_point, min_cos=min_cos,
-                                        q_max=q_max)
-        # two RGBA32F inputs (two fetches a pixel): (S.xyz, L) with L > 0 exactly where lit (1 when
-        # there is no path term), and (n.xyz, cos)
-        lw = np.where(ok, np.maximum(path, 1e-20) if inverse_square else 1.0, 0.0)
-        world = np.concatenate([np.where(ok[..., None], wp, 0.0), lw[..., None]], axis=-1).astype(np.float32)
-        nrm = np.zeros((h, w, 3)) if normals is None else np.asarray(normals, dtype=np.float64)
-        cos = np.zeros((h, w)) if cos_incidence is None else np.asarray(cos_incidence, dtype=np.float64)
-        nc = np.concatenate([nrm, cos[..., None]], axis=-1).astype(np.float32)
-        self._tex_in = [
-            ctx.texture((w, h), 4, np.ascontiguousarray(world).tobytes(), dtype="f4"),
-            ctx.texture((w, h), 4, np.ascontiguousarray(nc).tobytes(), dtype="f4"),
-        ]
+        # the brightness does not depend on the eye: the float64 reference, once
+        self.brightness, self.q_max = brightness_mask(
+            path, ok, cos_incidence=cos_incidence, inverse_square=inverse_square, vignetting=vignetting,
+            principal_point=principal_point, min_cos=min_cos, q_max=q_max)
+        self.counts = {"map": 0, "brightness": 1}
+        self.brightness_texture = ctx.texture((w, h), 1, self.brightness.astype(np.float32).tobytes(), dtype="f4")
         self.map_texture = ctx.texture((w, h), 4, dtype="f4")
-        self.brightness_texture = ctx.texture((w, h), 1, dtype="f4")
-        for tex in self._tex_in:
-            tex.filter = (ctx.NEAREST, ctx.NEAREST)
-        self.mode = mode
+        self._fbo_map = ctx.framebuffer(color_attachments=[self.map_texture])
+        self._fbo_map.clear(0.0, 0.0, 0.0, 0.0)  # unlit pixels stay 0: the map-only pass never writes them
+        self._tex_packed = ctx.texture((w, h), 4, pack_viewer_input(wp, ok, normals).tobytes(), dtype="u4")
+        self._tex_packed.filter = (moderngl.NEAREST, moderngl.NEAREST)
         lx, ly = (int(x) for x in local_size)
-        if mode == "compute":
-            self.program = load_shader(ctx, "maps/viewer_map.comp", {"VSTK_LOCAL_X": lx, "VSTK_LOCAL_Y": ly})
-        else:
-            self.program = ctx.program(vertex_shader=shader_source("maps/viewer_map.vert"),
-                                       fragment_shader=shader_source("maps/viewer_map.frag"))
-            self._fbo = ctx.framebuffer(color_attachments=[self.map_texture, self.brightness_texture])
-            self._vao = ctx.vertex_array(self.program, [])
+        self._local = (lx, ly)
+        self._groups = ((w + lx - 1) // lx, (h + ly - 1) // ly)
+        rot = np.eye(3) if rotation is None else np.asarray(rotation, dtype=np.float64)
         cx, cy = (w / 2.0, h / 2.0) if principal_point is None else (float(principal_point[0]),
                                                                      float(principal_point[1]))
-        rot = np.eye(3) if rotation is None else np.asarray(rotation, dtype=np.float64)
-        uniforms = {
+        self._uniforms = {
             "u_rotation": tuple(rot.T.ravel().astype(np.float32)),  # column-major: columns of W'
             "u_use_normal": normals is not None,
             "u_inverse_square": inverse_square,
@@ -100,10 +170,25 @@ class ViewerMapPass:
             "u_half_diag2": (w * w + h * h) / 4.0,
             "u_size": (w, h),
         }
-        for name, value in uniforms.items():
-            if name in self.program:
-                self.program[name].value = value
-        self._groups = ((w + lx - 1) // lx, (h + ly - 1) // ly)
+        defines = {"VSTK_LOCAL_X": lx, "VSTK_LOCAL_Y": ly}
+        if mode == "compute":
+            self.program = load_shader(ctx, "maps/viewer_map_only.comp", defines)
+        else:
+            self.program = ctx.program(vertex_shader=shader_source("maps/viewer_spans.vert"),
+                                       fragment_shader=shader_source("maps/viewer_map_only.frag"))
+            spans = lit_spans(ok)
+            self.n_span_vertices = int(spans.shape[0] * 6)
+            self._span_vbo = ctx.buffer(spans.tobytes() if spans.size else bytes(8))
+            self._vao = ctx.vertex_array(self.program, [(self._span_vbo, "2f", "in_px")])
+        self._set_uniforms(self.program)
+        # the full map + brightness pass (update(..., brightness=True)): built on first use
+        self._full_inputs = (wp, ok, path, inverse_square, normals, cos_incidence)
+        self._full = None
+
+    def _set_uniforms(self, program) -> None:
+        for name, value in self._uniforms.items():
+            if name in program:
+                program[name].value = value
 
     @classmethod
     def from_bake(cls, ctx, bake, venue=None, **kwargs) -> "ViewerMapPass":
@@ -125,27 +210,88 @@ class ViewerMapPass:
         opts.update(kwargs)
         return cls(ctx, bake.world_position, bake.hit, **opts)
 
-    def update(self, eye) -> None:
-        """Recompute the map and the brightness for a viewer at ``eye`` (3,) metres (asynchronous)."""
-        e = _eye(eye)
-        if "u_eye" in self.program:
-            self.program["u_eye"].value = tuple(float(x) for x in e)
+    def _build_full(self) -> dict:
+        """Inputs and program of the full map + brightness pass (two RGBA32F inputs, two outputs)."""
+        import moderngl
+
+        ctx, (w, h) = self.ctx, self.size
+        wp, ok, path, inverse_square, normals, cos_incidence = self._full_inputs
+        # (S.xyz, L) with L > 0 exactly where lit (1 when there is no path term), and (n.xyz, cos)
+        lw = np.where(ok, np.maximum(path, 1e-20) if inverse_square else 1.0, 0.0)
+        world = np.concatenate([np.where(ok[..., None], wp, 0.0), lw[..., None]], axis=-1).astype(np.float32)
+        nrm = np.zeros((h, w, 3)) if normals is None else np.asarray(normals, dtype=np.float64)
+        cos = np.zeros((h, w)) if cos_incidence is None else np.asarray(cos_incidence, dtype=np.float64)
+        nc = np.concatenate([nrm, cos[..., None]], axis=-1).astype(np.float32)
+        full = {"tex": [ctx.texture((w, h), 4, np.ascontiguousarray(a).tobytes(), dtype="f4") for a in (world, nc)]}
+        for tex in full["tex"]:
+            tex.filter = (moderngl.NEAREST, moderngl.NEAREST)
         if self.mode == "compute":
-            for unit, tex in enumerate(self._tex_in):
+            lx, ly = self._local
+            full["program"] = load_shader(ctx, "maps/viewer_map.comp", {"VSTK_LOCAL_X": lx, "VSTK_LOCAL_Y": ly})
+            full["groups"] = ((w + lx - 1) // lx, (h + ly - 1) // ly)
+        else:
+            full["program"] = ctx.program(vertex_shader=shader_source("maps/viewer_map.vert"),
+                                          fragment_shader=shader_source("maps/viewer_map.frag"))
+            full["fbo"] = ctx.framebuffer(color_attachments=[self.map_texture, self.brightness_texture])
+            full["vao"] = ctx.vertex_array(full["program"], [])
+        self._set_uniforms(full["program"])
+        return full
+
+    def update(self, eye, *, brightness: bool = False) -> None:
+        """Recompute the map for a viewer at ``eye`` (3,) metres (asynchronous).
+
+        ``brightness=True`` runs the full map + brightness pass instead (same map; the brightness
+        recomputed on the GPU in float32 -- it does not depend on the eye, so this is never needed
+        for a new eye).
+        """
+        import moderngl
+
+        e = tuple(float(x) for x in _eye(eye))
+        self.counts["map"] += 1
+        if brightness:
+            self.counts["brightness"] += 1
+            if self._full is None:
+                self._full = self._build_full()
+            self._run_full(e)
+            return
+        if "u_eye" in self.program:
+            self.program["u_eye"].value = e
+        if self.mode == "compute":
+            self._tex_packed.bind_to_image(0, read=True, write=False)
+            self.map_texture.bind_to_image(1, read=False, write=True)
+            self.program.run(*self._groups, 1)
+            return
+        if self.n_span_vertices == 0:
+            return
+        self._tex_packed.use(location=0)
+        previous = self.ctx.fbo if self.ctx.fbo is not None else self.ctx.detect_framebuffer(0)
+        self._fbo_map.use()
+        self.ctx.viewport = (0, 0) + self.size
+        self.ctx.disable(moderngl.DEPTH_TEST | moderngl.BLEND | moderngl.CULL_FACE)
+        self._vao.render(moderngl.TRIANGLES, vertices=self.n_span_vertices)
+        previous.use()
+
+    def _run_full(self, e) -> None:
+        import moderngl
+
+        full = self._full
+        prog = full["program"]
+        if "u_eye" in prog:
+            prog["u_eye"].value = e
+        if self.mode == "compute":
+            for unit, tex in enumerate(full["tex"]):
                 tex.bind_to_image(unit, read=True, write=False)
             self.map_texture.bind_to_image(2, read=False, write=True)
             self.brightness_texture.bind_to_image(3, read=False, write=True)
-            self.program.run(*self._groups, 1)
+            prog.run(*full["groups"], 1)
             return
-        import moderngl
-
-        for unit, tex in enumerate(self._tex_in):
+        for unit, tex in enumerate(full["tex"]):
             tex.use(location=unit)
         previous = self.ctx.fbo if self.ctx.fbo is not None else self.ctx.detect_framebuffer(0)
-        self._fbo.use()
+        full["fbo"].use()
         self.ctx.viewport = (0, 0) + self.size
         self.ctx.disable(moderngl.DEPTH_TEST | moderngl.BLEND)
-        self._vao.render(moderngl.TRIANGLES, vertices=3)
+        full["vao"].render(moderngl.TRIANGLES, vertices=3)
         previous.use()
 
     def read(self):
@@ -158,8 +304,17 @@ class ViewerMapPass:
     def release(self) -> None:
         if self.mode == "fragment":
             self._vao.release()
-            self._fbo.release()
-        for tex in self._tex_in + [self.map_texture, self.brightness_texture]:
+            self._span_vbo.release()
+        if self._full is not None:
+            for key in ("vao", "fbo"):
+                if key in self._full:
+                    self._full[key].release()
+            for tex in self._full["tex"]:
+                tex.release()
+            self._full["program"].release()
+            self._full = None
+        self._fbo_map.release()
+        for tex in (self._tex_packed, self.map_texture, self.brightness_texture):
             tex.release()
         self.program.release()
 
