@@ -54,3 +54,18 @@ def test_raster_user_errors(run_cli, tmp_path, args, msg):
     code, out, err = run_cli("raster", *args, "-o", tmp_path / "x.png")
     assert code == 2
     assert msg in err and "Traceback" not in err
+
+
+@pytest.mark.gl
+def test_raster_supersample_gl_matches_reference_and_rejects_bad_values(run_cli, tmp_path):
+    args = ("raster", "--map", "fisheye:fov=180", "--size", "32x32", "--eye", "0,0,1.2", "--supersample", "2")
+    code, out, err = run_cli(*args, "-o", tmp_path / "g.exr", "--timings", tmp_path / "t.json")
+    assert code == 0, err
+    code, out, err = run_cli(*args, "--reference", "-o", tmp_path / "r.exr")
+    assert code == 0, err
+    g, r = read_exr(tmp_path / "g.exr"), read_exr(tmp_path / "r.exr")
+    assert g["A"].shape == (32, 32)
+    assert np.percentile(np.abs(g["A"] - r["A"]), 99) <= 1e-3 and 0 < g["A"].mean() < 1
+    assert json.loads((tmp_path / "t.json").read_text())["supersample"] == 2
+    code, out, err = run_cli(*args[:-1], "7", "-o", tmp_path / "x.png")
+    assert code == 2 and "--supersample 7" in err and "allowed" in err

@@ -195,3 +195,51 @@ def test_gl_specialized_scenes(gl_ctx, what):
                 assert g.coverage.max() == 0 and (g.prim_id == -1).all()
             else:
                 assert g.coverage.sum() > 10
+
+
+def test_supersampling_matches_the_reference_on_the_subpixel_map_and_is_more_accurate(gl_ctx):
+    """ss2: the GL frame equals the float64 reference rasterized into the 2x map and box-filtered,
+    and its edge error against a 16x16 ray cast is below single-sample pstep's."""
+    from toolkit.raster.map_input import supersampled_map
+    from toolkit.raster.result import box_resolve
+
+    mm = rh.MapMaker(rh.fisheye_dirs, (64, 48), fov_deg=180.0)
+    d, v = mm.map()
+    V = np.array([[3.0, -2.0, -1.7], [3.0, 2.2, -0.3], [2.5, 0.1, 2.0]])
+    sc = Scene(meshes=[Mesh(V, [[0, 1, 2]])])
+    ref16 = rh.supersampled_coverage(mm, V, [[0, 1, 2]], np.zeros(3), n=16)
+    edge = (ref16 > 0) & (ref16 < 1)
+    hi = rh.MapMaker(rh.fisheye_dirs, (128, 96), fov_deg=180.0).map()  # the model's own sub-pixel centres
+    with Rasterizer(gl_ctx, d, v, tile=8, supersample=2, subpixel_map=hi) as r:
+        g = r.render(sc, np.zeros(3), "pstep", "depth")
+    assert g.coverage.shape == v.shape and g.color.shape == v.shape + (3,) and g.prim_id.shape == v.shape
+    ref = box_resolve(rasterize_reference(sc, hi[0], hi[1], np.zeros(3), step="pstep", hsr="depth"), hi[1], 2)
+    np.testing.assert_allclose(g.coverage, ref.coverage, atol=COV_F32)
+    one = rasterize(gl_ctx, sc, d, v, np.zeros(3), step="pstep", hsr="depth")
+    e_ss = np.abs(g.coverage - ref16)[edge].mean()
+    e_1 = np.abs(one.coverage - ref16)[edge].mean()
+    assert e_ss < 0.8 * e_1, (e_ss, e_1)
+    inside = (ref16 == 1) & (g.coverage == 1)
+    np.testing.assert_allclose(g.depth[inside], one.depth[inside], rtol=1e-3)  # mean of sub-sample depths
+    assert np.all(g.prim_id[ref16 == 1] == 0) and np.all(g.coverage[ref16 == 0] == 0)
+    # without an exact sub-pixel map the map is interpolated bilinearly (maps with no model)
+    with Rasterizer(gl_ctx, d, v, tile=8, supersample=2) as r:
+        gb = r.render(sc, np.zeros(3), "pstep", "depth")
+    assert np.abs(gb.coverage - ref16)[edge].mean() < e_1
+    with pytest.raises(Exception, match="supersample 5"):
+        Rasterizer(gl_ctx, d, v, supersample=5)
+
+
+def test_supersampled_map_blocks_are_subpixel_grids():
+    from toolkit.raster.map_input import supersampled_map
+
+    mm = rh.MapMaker(rh.fisheye_dirs, (16, 12), fov_deg=120.0)
+    d, v = mm.map()
+    hi_exact = rh.MapMaker(rh.fisheye_dirs, (32, 24), fov_deg=120.0).map()
+    dh, vh = supersampled_map(d, v, 2)
+    assert dh.shape == (24, 32, 3) and vh.shape == (24, 32)
+    both = vh & hi_exact[1]
+    ang = np.arccos(np.clip(np.sum(dh[both] * hi_exact[0][both], axis=-1), -1, 1))
+    assert ang.max() < 2e-3  # bilinear in a smooth map: close to the model's own sub-pixel directions
+    assert np.all(dh[~vh] == 0) and np.isfinite(dh).all()
+    np.testing.assert_array_equal(supersampled_map(d, v, 1)[0], d)

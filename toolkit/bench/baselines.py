@@ -40,31 +40,8 @@ def interpolate_map(dirs: np.ndarray, valid: np.ndarray, offsets_px: np.ndarray)
     Returns ``dirs (H, W, k, 3)`` and ``valid (H, W, k)`` (a sample is valid when its 4 neighbours are).
     """
     h, w = valid.shape
-    ys, xs = np.mgrid[0:h, 0:w].astype(np.float64)
-    out = np.zeros((h, w, len(offsets_px), 3))
-    ok = np.zeros((h, w, len(offsets_px)), dtype=bool)
-    vf = valid.astype(np.float64)
-    for j, (dx, dy) in enumerate(offsets_px):
-        x = np.clip(xs + dx, 0, w - 1)
-        y = np.clip(ys + dy, 0, h - 1)
-        x0 = np.clip(np.floor(x).astype(int), 0, w - 2 if w > 1 else 0)
-        y0 = np.clip(np.floor(y).astype(int), 0, h - 2 if h > 1 else 0)
-        x1 = np.minimum(x0 + 1, w - 1)
-        y1 = np.minimum(y0 + 1, h - 1)
-        fx = (x - x0)[..., None]
-        fy = (y - y0)[..., None]
-        d = (
-            dirs[y0, x0] * (1 - fx) * (1 - fy)
-            + dirs[y0, x1] * fx * (1 - fy)
-            + dirs[y1, x0] * (1 - fx) * fy
-            + dirs[y1, x1] * fx * fy
-        )
-        v = vf[y0, x0] * vf[y0, x1] * vf[y1, x0] * vf[y1, x1] > 0
-        n = np.linalg.norm(d, axis=-1, keepdims=True)
-        v &= n[..., 0] > 1e-12
-        out[:, :, j] = np.where(v[..., None], d / np.maximum(n, 1e-12), 0.0)
-        ok[:, :, j] = v & valid
-    return out, ok
+    ys, xs = np.mgrid[0:h, 0:w]
+    return interpolate_map_at(dirs, valid, ys, xs, offsets_px)
 
 
 def interpolate_map_at(dirs: np.ndarray, valid: np.ndarray, ys: np.ndarray, xs: np.ndarray,
@@ -73,29 +50,13 @@ def interpolate_map_at(dirs: np.ndarray, valid: np.ndarray, ys: np.ndarray, xs: 
 
     Returns ``dirs S + (k, 3)`` and ``valid S + (k,)``; the same values as the full map's at those pixels.
     """
-    h, w = valid.shape
+    from toolkit.raster.map_input import interpolate_dirs
+
     ys = np.asarray(ys)
     xs = np.asarray(xs)
-    vf = valid.astype(np.float64)
-    out = np.zeros(ys.shape + (len(offsets_px), 3))
-    ok = np.zeros(ys.shape + (len(offsets_px),), dtype=bool)
-    for j, (dx, dy) in enumerate(offsets_px):
-        x = np.clip(xs + dx, 0, w - 1)
-        y = np.clip(ys + dy, 0, h - 1)
-        x0 = np.clip(np.floor(x).astype(int), 0, w - 2 if w > 1 else 0)
-        y0 = np.clip(np.floor(y).astype(int), 0, h - 2 if h > 1 else 0)
-        x1 = np.minimum(x0 + 1, w - 1)
-        y1 = np.minimum(y0 + 1, h - 1)
-        fx = (x - x0)[..., None]
-        fy = (y - y0)[..., None]
-        d = (dirs[y0, x0] * (1 - fx) * (1 - fy) + dirs[y0, x1] * fx * (1 - fy)
-             + dirs[y1, x0] * (1 - fx) * fy + dirs[y1, x1] * fx * fy)
-        v = vf[y0, x0] * vf[y0, x1] * vf[y1, x0] * vf[y1, x1] > 0
-        n = np.linalg.norm(d, axis=-1, keepdims=True)
-        v &= n[..., 0] > 1e-12
-        out[..., j, :] = np.where(v[..., None], d / np.maximum(n, 1e-12), 0.0)
-        ok[..., j] = v & valid[ys, xs]
-    return out, ok
+    off = np.asarray(offsets_px, dtype=np.float64)
+    d, ok = interpolate_dirs(dirs, valid, xs[..., None] + off[:, 0], ys[..., None] + off[:, 1])
+    return d, ok & valid[ys, xs][..., None]
 
 
 def raycast_render(

@@ -46,6 +46,7 @@ def register(app: typer.Typer) -> None:
         repeat: int = typer.Option(1, "--repeat", help="render N frames (timings after one warm-up frame)"),
         timings: Optional[Path] = typer.Option(None, "--timings", help="write steady-state frame times to this JSON"),
         reference: bool = typer.Option(False, "--reference", help="use the float64 numpy reference (small maps)"),
+        supersample: int = typer.Option(1, "--supersample", help="N x N sub-pixel samples per pixel, box-filtered (1-4)"),
     ) -> None:
         """Render a scene into a perspective map (a domemaster or a 360 frame from a 3D scene).
 
@@ -64,6 +65,18 @@ def register(app: typer.Typer) -> None:
             raise InputError(f"--repeat {repeat}: must be >= 1")
         wh = _size(size) if size else None
         dirs, valid = load_map(map_, wh)
+        if supersample not in (1, 2, 3, 4):
+            raise InputError(f"--supersample {supersample}: allowed 1, 2, 3, 4")
+        sub = None
+        if supersample > 1:
+            from toolkit.raster.map_input import supersampled_map
+
+            if str(map_).lower().endswith(".exr"):  # no model: bilinear in the map
+                sub = supersampled_map(dirs, valid, supersample)
+            else:  # the model's own directions at the sub-pixel centres
+                h, w = valid.shape
+                d_hi, v_hi = load_map(map_, (w * supersample, h * supersample))
+                sub = (d_hi, v_hi & np.repeat(np.repeat(valid, supersample, 0), supersample, 1))
         sc = load_scene(scene)
         e = np.asarray(_vec3(eye, "--eye"))
         frame_ms = []
@@ -73,7 +86,12 @@ def register(app: typer.Typer) -> None:
                 t0 = time.perf_counter()
                 from toolkit.raster.reference import rasterize_reference
 
-                res = rasterize_reference(sc, dirs, valid, e, step=step, hsr=hsr)
+                if sub is None:
+                    res = rasterize_reference(sc, dirs, valid, e, step=step, hsr=hsr)
+                else:
+                    from toolkit.raster.result import box_resolve
+
+                    res = box_resolve(rasterize_reference(sc, sub[0], sub[1], e, step=step, hsr=hsr), sub[1], supersample)
                 frame_ms.append(1e3 * (time.perf_counter() - t0))
         else:
             from toolkit.gl import gl_context, renderer_string
@@ -81,7 +99,7 @@ def register(app: typer.Typer) -> None:
 
             with gl_context() as ctx:
                 renderer = renderer_string(ctx)
-                with Rasterizer(ctx, dirs, valid, tile=tile) as r:
+                with Rasterizer(ctx, dirs, valid, tile=tile, supersample=supersample, subpixel_map=sub) as r:
                     n = repeat + (1 if repeat > 1 else 0)
                     for i in range(n):
                         t0 = time.perf_counter()
@@ -106,6 +124,7 @@ def register(app: typer.Typer) -> None:
                    "triangles": sc.triangle_count, "primitives": int(len(res.prims)) if res.prims is not None else 0,
                    "pixels": int(valid.size), "valid_pixels": int(valid.sum()),
                    "size": [int(valid.shape[1]), int(valid.shape[0])], "step": step, "hsr": hsr, "tile": tile,
+                   "supersample": supersample,
                    "stages_ms": res.timings_ms}
             timings.write_text(json.dumps(doc, indent=2))
             typer.echo(f"wrote {timings}")

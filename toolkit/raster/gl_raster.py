@@ -33,7 +33,7 @@ from toolkit.gl import load_shader
 from toolkit.raster.binning import MARGIN_MITER_PX, MARGIN_PX, coarse_lists, prim_bins, tile_cones
 from toolkit.raster.primitives import FLAG_BUMP, FLAG_NORMAL, FLAG_TEXTURE, LINE, PARTICLE, TRI, build_primitives
 from toolkit.raster.reference import check_options
-from toolkit.raster.result import RasterResult
+from toolkit.raster.result import RasterResult, box_resolve
 from toolkit.raster.steps import map_derivatives
 from toolkit.shading.lighting import LIGHT_CODES, REFLECTION_CODES
 
@@ -117,15 +117,37 @@ class Rasterizer:
     delta_kind : {"grad", "eq3a"}
         Definition of gpstep's delta texture (see :func:`toolkit.raster.steps.delta_texture`); the
         default ``"grad"`` matches :func:`toolkit.raster.rasterize_reference`.
+    supersample : int
+        ``n``: rasterize ``n x n`` sub-pixel directions per pixel (an ``(n H, n W)`` map, the steps'
+        ramps one sub-pixel wide) and box-filter them (:func:`toolkit.raster.result.box_resolve`): the
+        accuracy knob past pstep's single-sample ramps, at about ``n^2`` times the cost.
+    subpixel_map : ((n H, n W, 3), (n H, n W)), optional
+        The sub-pixel directions and validity when the map has an exact model (else bilinear in the
+        map, :func:`toolkit.raster.map_input.supersampled_map`).
     """
 
-    def __init__(self, ctx, dirs, valid, tile: int = 16, *, coarse: int = 4, delta_kind: str = "grad"):
+    def __init__(self, ctx, dirs, valid, tile: int = 16, *, coarse: int = 4, delta_kind: str = "grad",
+                 supersample: int = 1, subpixel_map=None):
         dirs = np.asarray(dirs, dtype=np.float64)
         valid = np.asarray(valid, dtype=bool)
         if dirs.ndim != 3 or dirs.shape[2] != 3 or valid.shape != dirs.shape[:2]:
             raise InputError(f"perspective map: dirs {dirs.shape} and valid {valid.shape} (expected (H, W, 3) and (H, W))")
         if tile not in (4, 8, 16):
             raise InputError(f"tile {tile} (allowed: 4, 8, 16)")
+        if supersample not in (1, 2, 3, 4):
+            raise InputError(f"supersample {supersample} (allowed: 1, 2, 3, 4 sub-samples per pixel along each axis)")
+        self.supersample = int(supersample)
+        self.out_size = valid.shape  # (H, W) of the frames returned
+        if supersample > 1:
+            from toolkit.raster.map_input import supersampled_map
+
+            if subpixel_map is not None:
+                dirs, valid = (np.asarray(subpixel_map[0], dtype=np.float64), np.asarray(subpixel_map[1], dtype=bool))
+                want = (self.out_size[0] * supersample, self.out_size[1] * supersample)
+                if valid.shape != want or dirs.shape != want + (3,):
+                    raise InputError(f"subpixel_map {dirs.shape} / {valid.shape}: expected {want + (3,)} / {want}")
+            else:
+                dirs, valid = supersampled_map(dirs, valid, supersample)
         if delta_kind not in ("eq3a", "grad"):
             raise InputError(f"delta_kind {delta_kind!r} (allowed: eq3a, grad)")
         dirs = np.where(valid[..., None] & np.isfinite(dirs), dirs, 0.0)
@@ -305,9 +327,12 @@ class Rasterizer:
         pid = out[..., 1, 1].astype(np.int64)
         bary = np.stack([out[..., 1, 2], out[..., 1, 3], 1.0 - out[..., 1, 2] - out[..., 1, 3]], axis=-1)
         bary = np.where((pid >= 0)[..., None], bary, 0.0).astype(np.float32)
-        timings["readback"] = 1e3 * (time.perf_counter() - t3)
-        return RasterResult(color=color, coverage=cov, depth=depth, prim_id=pid, bary=bary, prims=prims,
-                            timings_ms=timings)
+        res = RasterResult(color=color, coverage=cov, depth=depth, prim_id=pid, bary=bary, prims=prims,
+                           timings_ms=timings)
+        if self.supersample > 1:
+            res = box_resolve(res, self.valid, self.supersample)
+        res.timings_ms["readback"] = 1e3 * (time.perf_counter() - t3)
+        return res
 
     def release(self) -> None:
         for b in [self.map_buf, self.deriv_buf, self.out_buf, self.nrm_buf,
@@ -333,7 +358,7 @@ def _set(prog, name, value):
 
 
 def rasterize(ctx, scene, dirs, valid, eye, *, step: str = "pstep", hsr: str = "depth", tile: int = 16,
-              ramp: str = "grad", miter: bool = True, cull_back: bool = False) -> RasterResult:
+              ramp: str = "grad", miter: bool = True, cull_back: bool = False, supersample: int = 1) -> RasterResult:
     """One-shot :class:`Rasterizer` (uploads the map, renders one frame, releases)."""
-    with Rasterizer(ctx, dirs, valid, tile=tile) as r:
+    with Rasterizer(ctx, dirs, valid, tile=tile, supersample=supersample) as r:
         return r.render(scene, eye, step, hsr, ramp=ramp, miter=miter, cull_back=cull_back)
