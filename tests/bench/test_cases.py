@@ -79,7 +79,8 @@ def test_raster_section_at_toy_size(gl_ctx, tmp_path, monkeypatch):
     monkeypatch.setattr(cases_raster, "SPP_GRIDS", (1,))
     monkeypatch.setattr(cases_raster, "GT_GRID", 4)
     monkeypatch.setattr(cases_raster, "BENCH_TRIANGLES", 300)
-    monkeypatch.setattr(cases_raster, "_sphere_settings", lambda q: [("pstep", "depth", 16), ("bstep", "depth", 16)])
+    monkeypatch.setattr(cases_raster, "_sphere_settings", lambda q: [("pstep", "depth", 16, 1), ("bstep", "depth", 16, 1),
+                                                                        ("pstep", "depth", 8, 2)])
     monkeypatch.setattr(cases_raster, "_cube_settings", lambda q: [(64, 0)])
     monkeypatch.setattr(cases_raster, "QUICK_SPP_GRIDS", (1,))
     cfg = BenchConfig(quick=True, repeat=5, warmup=0, repo=tmp_path, plots_dir=tmp_path / "docs" / "img")
@@ -89,14 +90,15 @@ def test_raster_section_at_toy_size(gl_ctx, tmp_path, monkeypatch):
     secs = secs + cases_raster.raster_methods(gl_ctx, cfg_full)[1:]
     assert len(secs) == 2
     for s in secs:
-        assert [r["method"] for r in s["rows"]] == ["sphere pstep depth t16", "sphere bstep depth t16", "cube 64",
-                                                    "ray cast 1 spp"]
+        assert [r["method"] for r in s["rows"]] == ["sphere pstep depth t16", "sphere bstep depth t16",
+                                                    "sphere pstep depth t8 ss2", "cube 64", "ray cast 1 spp"]
         for r in s["rows"]:
             assert r["runs"] >= 5 and r["median_ms"] > 0
             assert 0 <= r["edge cov err mean"] <= 1 and np.isfinite(r["PSNR dB"])
         by = {r["method"]: r for r in s["rows"]}
         # an anti-aliased step must beat the aliased one on edge coverage
         assert by["sphere pstep depth t16"]["edge cov err mean"] < by["sphere bstep depth t16"]["edge cov err mean"]
+        assert by["sphere pstep depth t8 ss2"]["edge cov err mean"] < by["sphere pstep depth t16"]["edge cov err mean"]
         assert (tmp_path / "docs" / "img").glob("*.png")
 
 

@@ -41,6 +41,13 @@ class Workload:
     sample_dirs: callable  # (n) -> (dirs (H, W, n*n, 3), valid (H, W, n*n))
     sample_dirs_at: callable  # (n, ys, xs) -> (dirs (K, n*n, 3), valid (K, n*n)) for pixels (ys, xs) (K,)
 
+    def subpixel_map(self, n: int):
+        """The ``n x n`` sub-pixel grid of every pixel as one ``(n H, n W)`` map (for supersampling)."""
+        d, ok = self.sample_dirs(n)
+        h, w = self.valid.shape
+        return (d.reshape(h, w, n, n, 3).transpose(0, 2, 1, 3, 4).reshape(h * n, w * n, 3),
+                ok.reshape(h, w, n, n).transpose(0, 2, 1, 3).reshape(h * n, w * n))
+
 
 def _subpixel_st(ys, xs, off, size):
     w, h = size
@@ -142,10 +149,14 @@ def accuracy(fr: Frame, gt: Frame, valid: np.ndarray) -> dict:
 
 
 def _sphere_settings(quick: bool):
+    """``(step, hsr, tile, supersample)``: every step x HSR mode at tile 8 (the fastest tile here), tile 16
+    for pstep, and 2x2 supersampling (the accuracy end)."""
     steps = ("bstep", "pstep", "gpstep")
     if quick:
-        return [(s, "depth", 16) for s in steps] + [("pstep", "front-to-back", 16)]
-    return [(s, h, t) for s in steps for h in ("depth", "front-to-back") for t in (8, 16)]
+        return [(s, "depth", 8, 1) for s in steps] + [("pstep", "front-to-back", 8, 1), ("pstep", "front-to-back", 8, 2)]
+    return ([(s, h, 8, 1) for s in steps for h in ("depth", "front-to-back")]
+            + [("pstep", h, 16, 1) for h in ("depth", "front-to-back")]
+            + [("pstep", h, 8, 2) for h in ("depth", "front-to-back")])
 
 
 def _cube_settings(quick: bool):
@@ -162,18 +173,22 @@ class Methods:
     """Every method bound to one workload and scene: ``run(key) -> Frame``."""
 
     def __init__(self, ctx, wl: Workload, sc: ArrayScene, quick: bool):
-        from toolkit.raster import Rasterizer
-
         self.ctx, self.wl, self.sc = ctx, wl, sc
         self.scene = raster_scene(sc)
-        self.rasterizers = {t: Rasterizer(ctx, wl.dirs, wl.valid, tile=t) for t in {t for _, _, t in _sphere_settings(quick)}}
+        self.rasterizers = {}  # (tile, supersample) -> Rasterizer, made on first use (map upload, cones)
         self.cubes = {}
         self.samples = {}
 
-    def sphere(self, step, hsr, tile) -> Frame:
+    def sphere(self, step, hsr, tile, ss=1) -> Frame:
         # every benchmark object is a closed mesh: back faces are culled (as the cube baseline's depth
         # test and the ray caster effectively do)
-        return frame_of(self.rasterizers[tile].render(self.scene, self.wl.eye, step=step, hsr=hsr, cull_back=True))
+        if (tile, ss) not in self.rasterizers:
+            from toolkit.raster import Rasterizer
+
+            sub = self.wl.subpixel_map(ss) if ss > 1 else None
+            self.rasterizers[tile, ss] = Rasterizer(self.ctx, self.wl.dirs, self.wl.valid, tile=tile, supersample=ss,
+                                                    subpixel_map=sub)
+        return frame_of(self.rasterizers[tile, ss].render(self.scene, self.wl.eye, step=step, hsr=hsr, cull_back=True))
 
     def cube(self, face, msaa) -> Frame:
         key = (face, msaa)
@@ -197,7 +212,8 @@ class Methods:
 
 
 def _all_methods(quick):
-    out = [("sphere", f"sphere {s} {h} t{t}", (s, h, t)) for s, h, t in _sphere_settings(quick)]
+    out = [("sphere", f"sphere {s} {h} t{t}" + (f" ss{n}" if n > 1 else ""), (s, h, t, n))
+           for s, h, t, n in _sphere_settings(quick)]
     out += [("cube", f"cube {f}{' MSAA4' if m else ''}", (f, m)) for f, m in _cube_settings(quick)]
     out += [("raycast", f"ray cast {g * g} spp", (g,)) for g in (QUICK_SPP_GRIDS if quick else SPP_GRIDS)]
     return out
@@ -303,7 +319,7 @@ def scaling(ctx, cfg) -> dict:
 
     tri_counts = (TRIANGLE_COUNTS[0], TRIANGLE_COUNTS[2]) if cfg.quick else TRIANGLE_COUNTS
     sizes = RESOLUTIONS[:2] if cfg.quick else RESOLUTIONS
-    methods = (("sphere", "sphere pstep depth", ("pstep", "depth", 16)),
+    methods = (("sphere", "sphere pstep depth t8", ("pstep", "depth", 8, 1)),
                ("cube", "cube 1024", (1024, 0)),
                ("raycast", "ray cast 1 spp", (1,)))
     rows = []
