@@ -320,13 +320,17 @@ class Rasterizer:
             timings["readback"] = 0.0
             return RasterResult(np.zeros((0, 0, 3)), np.zeros((0, 0)), np.zeros((0, 0)), prims=prims,
                                 timings_ms=timings)
-        out = np.frombuffer(self.out_buf.read(), dtype=np.float32).reshape(self.H, self.W, 2, 4)
-        color = out[..., 0, :3].copy()
-        cov = out[..., 0, 3].copy()
-        depth = out[..., 1, 0].copy()
+        # one download; colour, coverage and depth are views into it (no copies)
+        out = np.empty((self.H, self.W, 2, 4), np.float32)  # fresh per frame: results never alias
+        self.out_buf.read_into(out)
+        color = out[..., 0, :3]
+        cov = out[..., 0, 3]
+        depth = out[..., 1, 0]
         pid = out[..., 1, 1].astype(np.int64)
-        bary = np.stack([out[..., 1, 2], out[..., 1, 3], 1.0 - out[..., 1, 2] - out[..., 1, 3]], axis=-1)
-        bary = np.where((pid >= 0)[..., None], bary, 0.0).astype(np.float32)
+        bary = np.empty((self.H, self.W, 3), np.float32)
+        bary[..., :2] = out[..., 1, 2:4]
+        np.subtract(1.0, bary[..., 0] + bary[..., 1], out=bary[..., 2])
+        bary[pid < 0] = 0.0
         res = RasterResult(color=color, coverage=cov, depth=depth, prim_id=pid, bary=bary, prims=prims,
                            timings_ms=timings)
         if self.supersample > 1:

@@ -183,16 +183,21 @@ def setup_triangles(A, B, C, *, cull_back: bool = False) -> tuple[dict, np.ndarr
         # N faces the eye when N . (eye - A) = -det[A, B, C] > 0, so the front faces are the ones
         # with det < 0 (flipped below) and the back faces, culled, are those with det > 0.
         keep &= flipped
-    if np.any(flipped):
-        fl = flipped[:, None]
+    # everything below runs on the triangles kept so far (culling first halves a closed mesh's work)
+    idx = np.flatnonzero(keep)
+    if len(idx) < len(keep):
+        A, B, C, a_hat, b_hat, c_hat = (x[idx] for x in (A, B, C, a_hat, b_hat, c_hat))
+    fk = flipped[idx]
+    if np.any(fk):
+        fl = fk[:, None]
         B2, C2 = np.where(fl, C, B), np.where(fl, B, C)
         b2_hat, c2_hat = np.where(fl, c_hat, b_hat), np.where(fl, b_hat, c_hat)
     else:
         B2, C2, b2_hat, c2_hat = B, C, b_hat, c_hat
     S, s_hat, ok = miter_cap(a_hat, b2_hat, c2_hat)
-    keep &= ok
-    if not keep.all():
-        A, B2, C2, s_hat, S = (x[keep] for x in (A, B2, C2, s_hat, S))
+    if not ok.all():
+        keep[idx[~ok]] = False
+        A, B2, C2, s_hat, S = (x[ok] for x in (A, B2, C2, s_hat, S))
     e = np.stack([_cross(A, B2), _cross(B2, C2), _cross(C2, A)], axis=1)
     nrm, elen = _unit(e)
     det = np.einsum("ij,ij->i", A, e[:, 1])
@@ -314,14 +319,16 @@ def build_primitives(scene, eye, *, cull_back: bool = False, by_kind: bool = Fal
         mat = mats[mesh.material]
         rel = mesh.vertices - eye  # float64, before any float32
         f = mesh.faces
-        cen = (rel[f[:, 0]] + rel[f[:, 1]] + rel[f[:, 2]]) / 3.0
-        f = f[np.argsort(np.einsum("ij,ij->i", cen, cen), kind="stable")]  # front to back
         fields, keep, flipped = setup_triangles(rel[f[:, 0]], rel[f[:, 1]], rel[f[:, 2]], cull_back=cull_back)
         fk = f[keep]
         fk = np.where(flipped[keep][:, None], fk[:, [0, 2, 1]], fk)
         P = len(fk)
         if P == 0:
             continue
+        # front to back by centroid distance, ties in the mesh's face order (stable), after culling
+        order = np.argsort(fields["key"], kind="stable")
+        fields = {k: v[order] for k, v in fields.items()}
+        fk = fk[order]
         row = _empty(P)
         row.update(fields)
         row["kind"][:] = TRI
