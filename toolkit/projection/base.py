@@ -21,7 +21,7 @@ import numpy as np
 
 from toolkit.errors import InputError
 
-__all__ = ["AOV_TYPES", "PerspectiveModel", "ViewModel", "aov_scale", "normalize", "pixel_centres"]
+__all__ = ["AOV_TYPES", "PerspectiveModel", "ViewModel", "aov_scale", "finite_rows", "normalize", "pixel_centres"]
 
 AOV_TYPES = ("horizontal", "vertical", "diagonal", "horizontal4x3")
 
@@ -68,14 +68,47 @@ def pixel_centres(size, rows=None) -> np.ndarray:
     return np.stack(np.meshgrid(s, t), axis=-1)
 
 
+def finite_rows(a: np.ndarray) -> np.ndarray:
+    """``(...)`` bool: every entry along the last axis is finite (``np.all(np.isfinite(a), axis=-1)``).
+
+    Component by component: numpy's reduction over a short last axis is several times slower than
+    a few element-wise passes, and perspective maps call this on every pixel.
+    """
+    a = np.asarray(a)
+    ok = np.asarray(np.isfinite(a[..., 0]))
+    for i in range(1, a.shape[-1]):
+        ok &= np.isfinite(a[..., i])
+    return ok
+
+
+def _norm(v: np.ndarray) -> np.ndarray:
+    """``np.linalg.norm(v, axis=-1)`` for real ``v``, the same sum order (((x^2 + y^2) + z^2) ...) but
+    element-wise (the reduction over a short last axis is slow)."""
+    s = np.asarray(v[..., 0] * v[..., 0])
+    for i in range(1, v.shape[-1]):
+        s += v[..., i] * v[..., i]
+    return np.sqrt(s, out=s)
+
+
 def normalize(v: np.ndarray, valid: np.ndarray | None = None):
     """Unit vectors along the last axis; zero vectors (and ``~valid``) become 0 with ``valid=False``."""
-    n = np.linalg.norm(v, axis=-1)
+    v = np.asarray(v)
+    if not np.issubdtype(v.dtype, np.floating):
+        v = v.astype(np.float64)
+    n = _norm(v)
     ok = np.isfinite(n) & (n > 0)
     if valid is not None:
         ok &= valid
-    out = np.where(ok[..., None], v / np.where(ok, n, 1.0)[..., None], 0.0)
-    return out, ok
+    if ok.all():  # the usual case of a map: skip the masking passes
+        return v / n[..., None], ok
+    return np.where(ok[..., None], v / np.where(ok, n, 1.0)[..., None], 0.0), ok
+
+
+def mask_rows(a: np.ndarray, ok: np.ndarray) -> np.ndarray:
+    """``np.where(ok[..., None], a, 0)``, or ``a`` itself when every row is valid (saves a pass)."""
+    if ok.all():
+        return a
+    return np.where(ok[..., None], a, 0.0)
 
 
 def as_points(x, n: int, name: str) -> np.ndarray:
@@ -91,7 +124,7 @@ EDGE_SLACK = 1e-12
 
 def _inside(st, ok):
     """Mask ``st`` to ``[0, 1]^2`` (with :data:`EDGE_SLACK`, clipped); invalid entries become 0."""
-    ok = ok & np.all(np.isfinite(st), axis=-1)
+    ok = ok & finite_rows(st)
     st = np.where(ok[..., None], st, 0.0)
     ok &= np.all((st >= -EDGE_SLACK) & (st <= 1.0 + EDGE_SLACK), axis=-1)
     return np.where(ok[..., None], np.clip(st, 0.0, 1.0), 0.0), ok
@@ -109,8 +142,9 @@ def _guarded(fn):
     def wrapper(self, x, size):
         with np.errstate(all="ignore"):
             out, ok = fn(self, x, size)
-            ok = np.asarray(ok, dtype=bool) & np.all(np.isfinite(out), axis=-1)
-            out = np.where(ok[..., None], out, 0.0)
+            out = np.asarray(out)
+            ok = np.asarray(ok, dtype=bool) & finite_rows(out)
+            out = mask_rows(out, ok)
         return out, ok
 
     wrapper._guarded = True
@@ -205,14 +239,14 @@ class ViewModel(PerspectiveModel):
 
     def unproject(self, st, size):
         f = self.st_to_f(st, size)
-        finite = np.all(np.isfinite(f), axis=-1)
-        f = np.where(finite[..., None], f, 0.0)
+        finite = finite_rows(f)
+        f = mask_rows(f, finite)
         v, ok = self._unproject_f(f)
         return normalize(v, ok & finite)
 
     def project(self, dirs, size):
         v = as_points(dirs, 3, "dirs")
-        v, ok = normalize(np.where(np.all(np.isfinite(v), axis=-1)[..., None], v, 0.0))
+        v, ok = normalize(np.where(finite_rows(v)[..., None], v, 0.0))
         f, ok2 = self._project_f(v)
         ok = ok & ok2
         st = self.f_to_st(np.where(ok[..., None], f, 0.0), size)

@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 
 from toolkit.errors import InputError
-from toolkit.projection.base import PerspectiveModel, _inside, _size, as_points, normalize
+from toolkit.projection.base import PerspectiveModel, _inside, _size, as_points, finite_rows, normalize
 from toolkit.projection.distortion import OpenCVDistortion, SeedDistortion
 from toolkit.projection.kannala_brandt import KannalaBrandt
 
@@ -65,7 +65,7 @@ class PinholeCamera(PerspectiveModel):
         st = as_points(st, 2, "st")
         w, h = _size(size)
         fx, fy, cx, cy = self.intrinsics(size)
-        ok = np.all(np.isfinite(st), axis=-1)
+        ok = finite_rows(st)
         st = np.where(ok[..., None], st, 0.0)
         u, v = st[..., 0] * w - 0.5, st[..., 1] * h - 0.5
         xy = np.stack([(u - cx) / fx, (v - cy) / fy], axis=-1)
@@ -79,7 +79,7 @@ class PinholeCamera(PerspectiveModel):
         v = as_points(dirs, 3, "dirs")
         w, h = _size(size)
         fx, fy, cx, cy = self.intrinsics(size)
-        ok = np.all(np.isfinite(v), axis=-1) & (v[..., 2] > 0)
+        ok = finite_rows(v) & (v[..., 2] > 0)
         z = np.where(ok, v[..., 2], 1.0)
         xy = np.where(ok[..., None], v[..., :2] / z[..., None], 0.0)
         if self.distortion is not None:

@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 
 from toolkit.errors import InputError
-from toolkit.projection.base import AOV_TYPES, ViewModel
+from toolkit.projection.base import AOV_TYPES, ViewModel, finite_rows
 
 __all__ = ["SphereFisheye", "EllipsoidLens", "ObliquePlane", "rotation_ypr"]
 
@@ -153,4 +153,4 @@ class ObliquePlane(ViewModel):
         xp = lam * (v @ self.l_) - self.d * self.l_[2]
         yp = lam * (v @ self.m_) - self.d * self.m_[2]
         f = np.stack([xp, yp], axis=-1) / self.ext
-        return f, ok & np.all(np.isfinite(f), axis=-1)
+        return f, ok & finite_rows(f)

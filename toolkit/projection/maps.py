@@ -9,11 +9,14 @@ from toolkit.projection.spec import parse_model
 
 __all__ = ["perspective_map", "write_map", "read_map", "CHUNK_PIXELS"]
 
-#: pixels per chunk (bounds the temporaries at a few hundred MB whatever the map size)
-CHUNK_PIXELS = 1 << 20
+#: pixels per chunk: small enough that the temporaries of one chunk stay in the CPU caches (a third
+#: less time than 1M-pixel chunks at 4096x4096), large enough that the Python overhead is small
+CHUNK_PIXELS = 1 << 16
+#: worker threads of :func:`perspective_map` (None: one per CPU core); numpy releases the GIL in its loops
+THREADS = None
 
 
-def perspective_map(model_or_spec, size, *, dtype=np.float64):
+def perspective_map(model_or_spec, size, *, dtype=np.float64, threads=None):
     """The float64 numpy reference perspective map of a model.
 
     Parameters
@@ -23,6 +26,9 @@ def perspective_map(model_or_spec, size, *, dtype=np.float64):
         ``(width, height)``.
     dtype : numpy dtype, optional
         ``float64`` (the reference) or ``float32`` (halves the memory of big maps; computed in float64).
+    threads : int, optional
+        Row chunks computed at once (default :data:`THREADS`, else the number of CPU cores). Every pixel
+        is computed on its own, so the result does not depend on it.
 
     Returns
     -------
@@ -41,12 +47,32 @@ def perspective_map(model_or_spec, size, *, dtype=np.float64):
     dirs = np.empty((h, w, 3), dtype=dtype)
     valid = np.empty((h, w), dtype=bool)
     rows = max(1, CHUNK_PIXELS // w)
-    for r0 in range(0, h, rows):
+    starts = range(0, h, rows)
+
+    def chunk(r0):
         r1 = min(h, r0 + rows)
         d, ok = model.unproject(pixel_centres((w, h), (r0, r1)), (w, h))
         dirs[r0:r1] = d
         valid[r0:r1] = ok
+
+    n = _thread_count(threads, len(starts))
+    if n == 1:
+        for r0 in starts:
+            chunk(r0)
+    else:
+        from concurrent.futures import ThreadPoolExecutor
+
+        with ThreadPoolExecutor(max_workers=n) as pool:
+            for fut in [pool.submit(chunk, r0) for r0 in starts]:
+                fut.result()  # re-raises a chunk's exception
     return dirs, valid
+
+
+def _thread_count(threads, chunks: int) -> int:
+    import os
+
+    n = threads if threads is not None else (THREADS if THREADS is not None else (os.cpu_count() or 1))
+    return max(1, min(int(n), chunks))
 
 
 def write_map(path, dirs, valid, spec: str = "") -> None:

@@ -14,7 +14,7 @@ from __future__ import annotations
 import numpy as np
 
 from toolkit.errors import InputError
-from toolkit.projection.base import PerspectiveModel, _inside, as_points, normalize
+from toolkit.projection.base import PerspectiveModel, _inside, as_points, finite_rows, normalize
 
 __all__ = ["OffAxisScreen"]
 
@@ -56,14 +56,14 @@ class OffAxisScreen(PerspectiveModel):
 
     def unproject(self, st, size):
         st = as_points(st, 2, "st")
-        ok = np.all(np.isfinite(st), axis=-1)
+        ok = finite_rows(st)
         st = np.where(ok[..., None], st, 0.0)
         p = self.tl + st[..., :1] * self.u + st[..., 1:] * self.v
         return normalize(p - self.eye, ok)
 
     def project(self, dirs, size):
         v = as_points(dirs, 3, "dirs")
-        v, ok = normalize(np.where(np.all(np.isfinite(v), axis=-1)[..., None], v, 0.0))
+        v, ok = normalize(np.where(finite_rows(v)[..., None], v, 0.0))
         den = v @ self.normal
         ok &= den * np.sign(self.dist) > 1e-12
         lam = self.dist / np.where(ok, den, 1.0)

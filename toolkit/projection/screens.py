@@ -8,7 +8,7 @@ from __future__ import annotations
 import numpy as np
 
 from toolkit.errors import InputError
-from toolkit.projection.base import PerspectiveModel, _inside, _size, as_points, normalize
+from toolkit.projection.base import PerspectiveModel, _inside, _size, as_points, finite_rows, normalize
 
 __all__ = ["NScreen", "VRSideBySide"]
 
@@ -43,7 +43,7 @@ class NScreen(PerspectiveModel):
     def unproject(self, st, size):
         st = as_points(st, 2, "st")
         w, h = _size(size)
-        ok = np.all(np.isfinite(st), axis=-1)
+        ok = finite_rows(st)
         st = np.where(ok[..., None], st, 0.0)
         x = self.n * st[..., 0]
         i = np.clip(np.floor(x), 0, self.n - 1)
@@ -57,7 +57,7 @@ class NScreen(PerspectiveModel):
 
     def project(self, dirs, size):
         v = as_points(dirs, 3, "dirs")
-        v, ok = normalize(np.where(np.all(np.isfinite(v), axis=-1)[..., None], v, 0.0))
+        v, ok = normalize(np.where(finite_rows(v)[..., None], v, 0.0))
         w, h = _size(size)
         a_sub = w / (self.n * h)
         st = np.zeros(v.shape[:-1] + (2,))
@@ -131,7 +131,7 @@ class VRSideBySide(PerspectiveModel):
     def unproject(self, st, size):
         st = as_points(st, 2, "st")
         w, h = _size(size)
-        ok = np.all(np.isfinite(st), axis=-1)
+        ok = finite_rows(st)
         st = np.where(ok[..., None], st, 0.0)
         right = st[..., 0] >= 0.5
         fx = (st[..., 0] - self._centre(right, size)) * 2.0 * w / h
@@ -144,7 +144,7 @@ class VRSideBySide(PerspectiveModel):
 
     def project(self, dirs, size):
         v = as_points(dirs, 3, "dirs")
-        v, ok = normalize(np.where(np.all(np.isfinite(v), axis=-1)[..., None], v, 0.0))
+        v, ok = normalize(np.where(finite_rows(v)[..., None], v, 0.0))
         w, h = _size(size)
         ok &= v[..., 2] > 1e-300
         z = np.where(ok, v[..., 2], 1.0)

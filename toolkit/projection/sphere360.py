@@ -8,14 +8,14 @@ from __future__ import annotations
 import numpy as np
 
 from toolkit.errors import InputError
-from toolkit.projection.base import PerspectiveModel, _inside, _size, as_points, normalize
+from toolkit.projection.base import PerspectiveModel, _inside, _size, as_points, finite_rows, normalize
 
 __all__ = ["CurvedPanorama", "Equirectangular", "CubeMap", "CUBE_FACES"]
 
 
 def _prep_dirs(dirs):
     v = as_points(dirs, 3, "dirs")
-    finite = np.all(np.isfinite(v), axis=-1)
+    finite = finite_rows(v)
     return normalize(np.where(finite[..., None], v, 0.0))
 
 
@@ -147,7 +147,7 @@ class CubeMap(PerspectiveModel):
 
     def unproject(self, st, size):
         st = as_points(st, 2, "st")
-        ok = np.all(np.isfinite(st), axis=-1)
+        ok = finite_rows(st)
         st = np.where(ok[..., None], st, 0.0)
         x = 6.0 * st[..., 0]
         face = np.clip(np.floor(x), 0, 5).astype(np.intp)
