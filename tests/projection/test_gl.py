@@ -45,6 +45,48 @@ def test_glsl_matches_numpy(gl_ctx, spec, size):
     assert _angles(ref[both], got[both]).max() <= GLSL_PARITY_RAD
 
 
+@pytest.mark.parametrize("spec", SPECS)
+def test_specialized_program_matches_numpy(gl_ctx, spec, monkeypatch):
+    """The program compiled for the model and its parameters (big maps) keeps the 2e-6 rad parity."""
+    import toolkit.projection.gl as glmod
+
+    size = (161, 100)  # 161: the last quad of a row is partial
+    monkeypatch.setattr(glmod, "SPECIALIZE_PIXELS", 0)
+    ref, ok = perspective_map(spec, size)
+    got, gok = gl_perspective_map(gl_ctx, spec, size)
+    assert any(k[2] for k in glmod._PROGRAMS), "no specialized program was compiled"
+    assert got.dtype == np.float32 and got.shape == ref.shape and gok.shape == ok.shape
+    assert np.all(np.isfinite(got)) and np.all(got[~gok] == 0)
+    assert np.mean(ok != gok) <= 0.002
+    both = ok & gok
+    assert _angles(ref[both], got[both]).max() <= GLSL_PARITY_RAD
+
+
+@pytest.mark.parametrize("width", [1, 2, 3, 5, 8])
+def test_validity_bytes_of_narrow_maps(gl_ctx, width):
+    """Four pixels per invocation, one validity byte each: partial quads keep their own bytes."""
+    spec = "dome:compression=-30"  # invalid corners: the mask is not all True
+    ref, ok = perspective_map(spec, (width, 7))
+    got, gok = gl_perspective_map(gl_ctx, spec, (width, 7))
+    assert gok.dtype == np.bool_ and gok.shape == (7, width) and gok.flags.c_contiguous
+    assert np.array_equal(gok, ok)
+    assert np.all(got[~gok] == 0) and np.all(np.abs(np.linalg.norm(got[gok], axis=-1) - 1) < 1e-6)
+
+
+def test_specialized_programs_are_cached_and_bounded(gl_ctx, monkeypatch):
+    import toolkit.projection.gl as glmod
+
+    monkeypatch.setattr(glmod, "SPECIALIZE_PIXELS", 0)
+    monkeypatch.setattr(glmod, "SPECIALIZED_CACHE", 3)
+    for fov in (100, 110, 120, 130, 100):
+        gl_perspective_map(gl_ctx, f"fisheye:fov={fov}", (8, 8))
+    special = [k for k in glmod._PROGRAMS if k[2]]
+    assert len(special) == 3
+    n = len(glmod._PROGRAMS)
+    gl_perspective_map(gl_ctx, "fisheye:fov=100", (8, 8))  # cached: nothing compiled or dropped
+    assert len(glmod._PROGRAMS) == n and list(glmod._PROGRAMS)[-1] in special
+
+
 def test_chunked_dispatch_matches_single(gl_ctx, monkeypatch):
     import toolkit.projection.gl as glmod
 

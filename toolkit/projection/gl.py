@@ -139,20 +139,40 @@ def _rim_terms(scale, c):
     return out
 
 
-_PROGRAMS: "dict[tuple[int, str], object]" = {}
+_PROGRAMS: "dict[tuple, object]" = {}
+#: specialized map programs kept per context (least recently used dropped first)
+SPECIALIZED_CACHE = 32
+#: maps of at least this many pixels get a program specialized to the model and its parameters
+#: (compiled once per parameter set, ~0.1 s on llvmpipe; 2-3x faster there), smaller ones use the
+#: generic program (one for every model, parameters as uniforms)
+SPECIALIZE_PIXELS = 1 << 18
 
 
-def _program(ctx, name="projection/map.comp"):
+def _program(ctx, name="projection/map.comp", defines=None):
     from toolkit.gl import load_shader
 
-    key = (id(ctx), name)
-    prog = _PROGRAMS.get(key)
+    key = (id(ctx), name, tuple(sorted((defines or {}).items())))
+    prog = _PROGRAMS.pop(key, None)
     if prog is None or getattr(prog, "ctx", ctx) is not ctx:
         if any(k[0] != id(ctx) for k in _PROGRAMS):
             _PROGRAMS.clear()  # one context at a time; never keep a released one
-        prog = load_shader(ctx, name)
-        _PROGRAMS[key] = prog
+        prog = load_shader(ctx, name, defines)
+        if defines:
+            special = [k for k in _PROGRAMS if k[2]]
+            for k in special[:max(0, len(special) - SPECIALIZED_CACHE + 1)]:
+                _PROGRAMS.pop(k).release()
+    _PROGRAMS[key] = prog  # (re)inserted last: the dict order is the use order
     return prog
+
+
+def _float_literal(x) -> str:
+    """A GLSL constant expression with exactly the bits of float32 ``x``."""
+    return f"uintBitsToFloat({int(np.float32(x).view(np.uint32))}u)"
+
+
+def _specialized_defines(model_id, params) -> dict:
+    rows = ", ".join("vec4(" + ", ".join(_float_literal(v) for v in row) + ")" for row in params)
+    return {"VSTK_MODEL": int(model_id), "VSTK_PARAMS": f"vec4[4]({rows})"}
 
 
 def gl_perspective_map(ctx, model_or_spec, size):
@@ -171,30 +191,47 @@ def gl_perspective_map(ctx, model_or_spec, size):
     dirs : (H, W, 3) float32
         Unit directions, 0 where invalid.
     valid : (H, W) bool
+
+    Notes
+    -----
+    The shader writes the directions as packed float triples and the validity as one byte per pixel,
+    and both are read straight into the returned arrays (no conversion pass on the CPU). Maps of at
+    least :data:`SPECIALIZE_PIXELS` pixels use a program compiled for the model and its parameters.
     """
     w, h = _size(size)
     model_id, params = gl_params(model_or_spec, size)
-    prog = _program(ctx)
+    if w * h >= SPECIALIZE_PIXELS:
+        prog = _program(ctx, "projection/map.comp", _specialized_defines(model_id, params))
+    else:
+        prog = _program(ctx, "projection/map.comp")
+        prog["u_model"].value = model_id
+        prog["u_p"].write(params.tobytes())
     prog["u_size"].value = (w, h)
-    prog["u_model"].value = model_id
-    prog["u_p"].write(params.tobytes())
+    quads = (w + 3) // 4
     rows = max(1, min(h, CHUNK_PIXELS // w))
-    out = np.empty((h, w, 4), dtype=np.float32)
-    buf = ctx.buffer(reserve=rows * w * 16)
+    dirs = np.empty((h, w, 3), dtype=np.float32)
+    vbytes = np.empty((h, 4 * quads), dtype=np.uint8)
+    dview = memoryview(dirs.reshape(-1)).cast("B")
+    vview = memoryview(vbytes.reshape(-1))
+    dbuf = ctx.buffer(reserve=rows * w * 12)
+    vbuf = ctx.buffer(reserve=rows * quads * 4)
     try:
-        buf.bind_to_storage_buffer(0)
+        dbuf.bind_to_storage_buffer(0)
+        vbuf.bind_to_storage_buffer(1)
         for r0 in range(0, h, rows):
             n = min(rows, h - r0)
             prog["u_row0"].value = r0
             prog["u_rows"].value = n
-            prog.run(group_x=(w + _LOCAL[0] - 1) // _LOCAL[0], group_y=(n + _LOCAL[1] - 1) // _LOCAL[1])
-            out[r0:r0 + n] = np.frombuffer(buf.read(size=n * w * 16), dtype=np.float32).reshape(n, w, 4)
+            prog.run(group_x=(quads + _LOCAL[0] - 1) // _LOCAL[0], group_y=(n + _LOCAL[1] - 1) // _LOCAL[1])
+            dbuf.read_into(dview, size=n * w * 12, write_offset=r0 * w * 12)
+            vbuf.read_into(vview, size=n * quads * 4, write_offset=r0 * quads * 4)
     finally:
-        buf.release()
-    valid = out[..., 3] > 0.5
-    dirs = np.where(valid[..., None], out[..., :3], np.float32(0))
-    dirs = np.where(np.isfinite(dirs), dirs, np.float32(0))
-    return np.ascontiguousarray(dirs), valid
+        dbuf.release()
+        vbuf.release()
+    valid = vbytes.view(np.bool_)  # the shader writes bytes 0 / 1
+    if 4 * quads != w:
+        valid = np.ascontiguousarray(valid[:, :w])
+    return dirs, valid
 
 
 def gl_project(ctx, model_or_spec, dirs, size):
