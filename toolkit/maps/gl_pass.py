@@ -100,6 +100,14 @@ def lit_spans(valid, tile: int = SPAN_TILE) -> np.ndarray:
     return tri.astype(np.float32).reshape(-1, 6, 2)
 
 
+def bound_framebuffer(ctx):
+    """The framebuffer to rebind after a pass: ``ctx.fbo`` unless missing or released (then the default)."""
+    fbo = ctx.fbo
+    if fbo is None or type(getattr(fbo, "mglo", None)).__name__ == "InvalidObject":
+        return ctx.detect_framebuffer(0)
+    return fbo
+
+
 class ViewerMapPass:
     """Viewer map of one projector on the GPU, with its brightness mask computed once.
 
@@ -264,7 +272,7 @@ class ViewerMapPass:
         if self.n_span_vertices == 0:
             return
         self._tex_packed.use(location=0)
-        previous = self.ctx.fbo if self.ctx.fbo is not None else self.ctx.detect_framebuffer(0)
+        previous = bound_framebuffer(self.ctx)
         self._fbo_map.use()
         self.ctx.viewport = (0, 0) + self.size
         self.ctx.disable(moderngl.DEPTH_TEST | moderngl.BLEND | moderngl.CULL_FACE)
@@ -287,7 +295,7 @@ class ViewerMapPass:
             return
         for unit, tex in enumerate(full["tex"]):
             tex.use(location=unit)
-        previous = self.ctx.fbo if self.ctx.fbo is not None else self.ctx.detect_framebuffer(0)
+        previous = bound_framebuffer(self.ctx)
         full["fbo"].use()
         self.ctx.viewport = (0, 0) + self.size
         self.ctx.disable(moderngl.DEPTH_TEST | moderngl.BLEND)

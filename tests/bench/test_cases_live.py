@@ -1,0 +1,48 @@
+"""The live-path bench rows: floors, map-only vs full update, parity columns and the target verdict."""
+
+import pytest
+
+from toolkit.bench.cases_live import UPDATE_TARGET_MS, gl_floors, target_note, viewer_map_rows
+
+
+def _med(map_ms):
+    return {"constant": 4.5, "copy": 14.0, "map fragment": map_ms, "map compute": map_ms + 5.0,
+            "full fragment": 60.0, "full compute": 90.0, "lit": 0.57}
+
+
+def test_target_note_says_whether_the_update_is_under_the_target():
+    bad = target_note(_med(9.5))
+    assert "NOT met" in bad and "9.5 ms" in bad and "4.5 ms" in bad and "14.0 ms" in bad and "57%" in bad
+    assert f"under {UPDATE_TARGET_MS:g} ms" in bad and "cheaper floor" in bad
+    good = target_note(_med(3.0))
+    assert ": met." in good and "NOT" not in good and "cheaper floor" not in good
+
+
+@pytest.mark.gl
+def test_gl_floors_time_both_passes(gl_ctx):
+    t = gl_floors(gl_ctx, (64, 32), repeat=6)
+    assert set(t) == {"constant", "copy"}
+    assert all(len(x.runs_ms) == 6 and x.median_ms > 0 for x in t.values())
+
+
+@pytest.mark.gl
+def test_viewer_map_rows_at_toy_size_match_numpy(gl_ctx, small_venue, tmp_path):
+    from toolkit.bake.cache import bake_venue
+
+    venue, _ = small_venue("mirror-dome", size=(80, 45))
+    bake = bake_venue(venue, tmp_path / "bake").projectors[0].bake
+    rows, med = viewer_map_rows(gl_ctx, bake, venue, venue.viewer.position, repeat=5, repeat_cpu=5)
+    assert {"constant", "copy", "map fragment", "map compute", "full fragment", "full compute"} <= set(med)
+    assert 0.0 < med["lit"] < 1.0
+    checked = [r for r in rows if "vs numpy: max angle (rad) / mask diff px" in r]
+    assert len(checked) == 4 and all(r["runs"] >= 5 and r["size"] == "80x45" for r in rows)
+    for r in checked:
+        parts = r["vs numpy: max angle (rad) / mask diff px"].split(" / ")
+        assert float(parts[0]) < 2e-6 and parts[1] == "0"
+        if "full" in r["stage"]:
+            assert float(parts[2].split()[1]) < 1e-6
+    stages = [r["stage"] for r in rows]
+    assert stages[0].startswith("floor: fragment pass writing a constant RGBA32F")
+    assert stages[1].startswith("floor: fragment pass copying one RGBA32F texel")
+    assert any(s.startswith("viewer map update (GL fragment, map only") for s in stages)
+    assert any(s.startswith("brightness mask (numpy float64, once") for s in stages)
