@@ -7,10 +7,10 @@ const float VSTK_EYE_EPS_M = 1e-6;
 // faces the eye. Invalid: vec4(0).
 vec4 vstk_viewer_dir(vec3 s, vec3 eye, vec3 n, bool use_normal) {
     vec3 rel = s - eye;
-    float d = length(rel);
-    bool ok = d > VSTK_EYE_EPS_M;
+    float d2 = dot(rel, rel);
+    bool ok = d2 > VSTK_EYE_EPS_M * VSTK_EYE_EPS_M;
     if (use_normal) ok = ok && dot(n, rel) < 0.0;
-    return ok ? vec4(rel / d, 1.0) : vec4(0.0);
+    return ok ? vec4(rel * inversesqrt(d2), 1.0) : vec4(0.0);
 }
 
 // Unnormalized compensation q = d^2 [inverse_square] / max(cos, min_cos) [incidence]
@@ -38,8 +38,12 @@ vec3 vstk_oct_decode(uint w) {
     return n;
 }
 
-// vstk_viewer_dir for one packed texel: vec4(0) where unlit.
+// vstk_viewer_dir for one packed texel: vec4(0) where unlit. Branch-free (a select), as the SIMD
+// lanes of a software renderer prefer.
 vec4 vstk_viewer_dir_packed(uvec4 t, vec3 eye, bool use_normal) {
-    if (t.w == VSTK_UNLIT) return vec4(0.0);
-    return vstk_viewer_dir(uintBitsToFloat(t.xyz), eye, vstk_oct_decode(t.w), use_normal);
+    vec3 rel = uintBitsToFloat(t.xyz) - eye;
+    float d2 = dot(rel, rel);
+    bool ok = t.w != VSTK_UNLIT && d2 > VSTK_EYE_EPS_M * VSTK_EYE_EPS_M;
+    if (use_normal) ok = ok && dot(vstk_oct_decode(t.w), rel) < 0.0;
+    return ok ? vec4(rel * inversesqrt(d2), 1.0) : vec4(0.0);
 }

@@ -178,12 +178,16 @@ class ViewerMapPass:
             "u_half_diag2": (w * w + h * h) / 4.0,
             "u_size": (w, h),
         }
-        defines = {"VSTK_LOCAL_X": lx, "VSTK_LOCAL_Y": ly}
+        # compile-time switches of the map-only pass: no lit-side test without normals, no W' product
+        # without a rotation (a uniform mat3 product costs ~30% of the pass on llvmpipe)
+        switches = {"VSTK_USE_NORMAL": int(normals is not None),
+                    "VSTK_ROTATE": int(rotation is not None and not np.array_equal(rot, np.eye(3)))}
         if mode == "compute":
-            self.program = load_shader(ctx, "maps/viewer_map_only.comp", defines)
+            self.program = load_shader(ctx, "maps/viewer_map_only.comp", {"VSTK_LOCAL_X": lx, "VSTK_LOCAL_Y": ly,
+                                                                          **switches})
         else:
             self.program = ctx.program(vertex_shader=shader_source("maps/viewer_spans.vert"),
-                                       fragment_shader=shader_source("maps/viewer_map_only.frag"))
+                                       fragment_shader=shader_source("maps/viewer_map_only.frag", switches))
             spans = lit_spans(ok)
             self.n_span_vertices = int(spans.shape[0] * 6)
             self._span_vbo = ctx.buffer(spans.tobytes() if spans.size else bytes(8))
