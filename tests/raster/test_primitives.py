@@ -134,3 +134,35 @@ def test_gl_closed_mesh_around_the_eye_is_covered_exactly_once(gl_ctx, miter):
             s = r.render(Scene(meshes=[Mesh(V, F)]), EYE, step, "sum", miter=miter)
             np.testing.assert_array_equal(s.coverage[v], 1.0)
             assert np.all(s.coverage[~v] == 0)
+
+
+@pytest.mark.parametrize("cull", [True, False])
+def test_cached_edge_topology_gives_the_per_frame_edge_flags(cull, rng):
+    """edge_topology (once per mesh) + edge_flags (per frame) == internal_edges on the kept faces, for
+    closed meshes, meshes with borders and meshes with inconsistently wound faces."""
+    from toolkit.raster.primitives import edge_flags, edge_topology, setup_triangles
+
+    V, F = rh.icosphere(2)
+    F = F.copy()
+    cases = {"closed": F, "border": F[rng.permutation(len(F))[: len(F) * 2 // 3]]}
+    wob = F.copy()
+    flip = rng.random(len(F)) < 0.2
+    wob[flip] = wob[flip][:, [0, 2, 1]]
+    cases["rewound"] = wob
+    n_inner = n_fold = 0
+    for name, faces in cases.items():
+        for eye in (np.zeros(3), np.array([0.3, -0.2, 9.0])):  # inside and outside the sphere
+            rel = V - eye
+            fields, keep, flipped = setup_triangles(rel[faces[:, 0]], rel[faces[:, 1]], rel[faces[:, 2]], cull_back=cull)
+            k = np.flatnonzero(keep)[np.argsort(fields["key"], kind="stable")]
+            fk = np.where(flipped[k][:, None], faces[k][:, [0, 2, 1]], faces[k])
+            want_in, want_far = internal_edges(fk, V, return_folds=True)
+            mate, same = edge_topology(faces, V)
+            got_in, got_far = edge_flags(mate, same, k, flipped[k], len(faces))
+            np.testing.assert_array_equal(got_in, want_in, err_msg=f"{name} eye={eye}")
+            np.testing.assert_array_equal(got_far, want_far, err_msg=f"{name} eye={eye}")
+            n_inner += int(want_in.sum())
+            n_fold += int(want_far.sum())
+    assert n_inner > 0 and (cull or n_fold > 0)  # the cases exercise pairs (and folds without culling)
+    # the topology is cached by content: the same arrays again, no recomputation
+    assert edge_topology(F, V)[0] is edge_topology(F.copy(), V.copy())[0]

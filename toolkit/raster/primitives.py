@@ -288,6 +288,80 @@ def internal_edges(faces: np.ndarray, vertices: np.ndarray, *, return_folds: boo
     return flat.reshape(P, 3), fl.reshape(P, 3)
 
 
+_TOPOLOGY_CACHE: dict = {}
+_TOPOLOGY_CACHE_SIZE = 8
+
+
+def edge_topology(faces: np.ndarray, vertices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The static edge adjacency of a mesh, cached by content (computed once per mesh, not per frame).
+
+    Edge ``3 f + k`` runs from vertex ``k`` to ``k + 1`` of face ``f``, in the stored winding. Returns
+    ``mate (3 F,) int``: the edge of the one other face sharing it (vertices matched by their float64
+    coordinates), or -1 for a border, a non-manifold (three or more faces) or a degenerate edge; and
+    ``same (3 F,) bool``: the two run in the same direction (an inconsistently wound neighbour).
+    """
+    import hashlib
+
+    faces = np.ascontiguousarray(faces, dtype=np.int64)
+    vertices = np.ascontiguousarray(vertices, dtype=np.float64)
+    key = (faces.shape, vertices.shape, hashlib.blake2b(faces.data, digest_size=16).digest(),
+           hashlib.blake2b(vertices.data, digest_size=16).digest())
+    hit = _TOPOLOGY_CACHE.get(key)
+    if hit is not None:
+        return hit
+    F = len(faces)
+    mate = np.full(3 * F, -1, np.int64)
+    same = np.zeros(3 * F, bool)
+    if F:
+        ids = _weld(vertices)[faces]
+        u = ids.ravel()
+        v = ids[:, [1, 2, 0]].ravel()
+        lo, hi = np.minimum(u, v), np.maximum(u, v)
+        order = np.argsort(lo * (int(hi.max()) + 1) + hi, kind="stable")
+        ks = (lo * (int(hi.max()) + 1) + hi)[order]
+        start = np.ones(len(ks), bool)
+        start[1:] = ks[1:] != ks[:-1]
+        gid = np.cumsum(start) - 1
+        count = np.bincount(gid)[gid]
+        i = np.flatnonzero(start & (count == 2))
+        i = i[u[order[i]] != v[order[i]]]  # degenerate edges have no mate
+        a, b = order[i], order[i + 1]
+        mate[a], mate[b] = b, a
+        same[a] = same[b] = (u[a] < v[a]) == (u[b] < v[b])
+    if len(_TOPOLOGY_CACHE) >= _TOPOLOGY_CACHE_SIZE:
+        _TOPOLOGY_CACHE.pop(next(iter(_TOPOLOGY_CACHE)))
+    _TOPOLOGY_CACHE[key] = (mate, same)
+    return mate, same
+
+
+# slot k of a face drawn with B and C swapped is its stored edge _FLIP_SLOT[k], run backwards
+_FLIP_SLOT = np.array([2, 1, 0])
+
+
+def edge_flags(mate: np.ndarray, same: np.ndarray, kept: np.ndarray, flipped: np.ndarray, n_faces: int):
+    """Per-frame edge flags of the kept faces from the static topology (see :func:`internal_edges`).
+
+    ``kept (P,) int``: original face indices, in drawing order (front to back); ``flipped (P,) bool``:
+    drawn with B and C swapped. Returns ``(inner (P, 3) bool, far (P, 3) bool)`` for the drawn slots:
+    inner where the edge is not ramped (shared with a kept face seen side by side, or the farther face
+    of a fold), far where the face is the farther one of a fold.
+    """
+    P = len(kept)
+    pos = np.full(n_faces, -1, np.int64)
+    pos[kept] = np.arange(P)
+    fl_all = np.zeros(n_faces, bool)
+    fl_all[kept] = flipped
+    slot = np.where(flipped[:, None], _FLIP_SLOT[None, :], np.arange(3)[None, :])  # (P, 3) stored edge
+    e = 3 * kept[:, None] + slot
+    m = mate[e]
+    g = np.where(m >= 0, m // 3, 0)
+    has = (m >= 0) & (pos[g] >= 0)
+    cur_same = same[e] ^ flipped[:, None] ^ fl_all[g]
+    pair = has & ~cur_same
+    fold_far = has & cur_same & (pos[g] < np.arange(P)[:, None])  # the mate is drawn first: it is nearer
+    return pair | fold_far, fold_far
+
+
 def _face_normals(pos):
     return _cross(pos[:, 1] - pos[:, 0], pos[:, 2] - pos[:, 0])
 
@@ -320,19 +394,21 @@ def build_primitives(scene, eye, *, cull_back: bool = False, by_kind: bool = Fal
         rel = mesh.vertices - eye  # float64, before any float32
         f = mesh.faces
         fields, keep, flipped = setup_triangles(rel[f[:, 0]], rel[f[:, 1]], rel[f[:, 2]], cull_back=cull_back)
-        fk = f[keep]
-        fk = np.where(flipped[keep][:, None], fk[:, [0, 2, 1]], fk)
-        P = len(fk)
+        kept_idx = np.flatnonzero(keep)
+        P = len(kept_idx)
         if P == 0:
             continue
         # front to back by centroid distance, ties in the mesh's face order (stable), after culling
         order = np.argsort(fields["key"], kind="stable")
         fields = {k: v[order] for k, v in fields.items()}
-        fk = fk[order]
+        kept_idx = kept_idx[order]
+        flipped_k = flipped[kept_idx]
+        fk = np.where(flipped_k[:, None], f[kept_idx][:, [0, 2, 1]], f[kept_idx])
         row = _empty(P)
         row.update(fields)
         row["kind"][:] = TRI
-        inner, far = internal_edges(fk, mesh.vertices, return_folds=True)
+        mate, same = edge_topology(mesh.faces, mesh.vertices)
+        inner, far = edge_flags(mate, same, kept_idx, flipped_k, len(mesh.faces))
         row["soft"] = (SOFT_ALL - (inner.astype(np.int64) * np.array([1, 2, 4])).sum(axis=1)
                        + (far.astype(np.int64) * np.array([8, 16, 32])).sum(axis=1))
         row["material"][:] = mesh.material
