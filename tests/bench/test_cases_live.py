@@ -46,3 +46,29 @@ def test_viewer_map_rows_at_toy_size_match_numpy(gl_ctx, small_venue, tmp_path):
     assert stages[1].startswith("floor: fragment pass copying one RGBA32F texel")
     assert any(s.startswith("viewer map update (GL fragment, map only") for s in stages)
     assert any(s.startswith("brightness mask (numpy float64, once") for s in stages)
+
+
+@pytest.mark.gl
+@pytest.mark.parametrize("quick", [True, False])
+def test_live_section_at_toy_size_states_the_verdict(gl_ctx, tmp_path, monkeypatch, quick):
+    import toolkit.venue as venue_mod
+    from toolkit.bench import cases_live
+    from toolkit.bench.suite import BenchConfig
+    from toolkit.venue.resize import scaled_venue
+
+    real_load = venue_mod.load_venue
+    monkeypatch.setattr(venue_mod, "load_venue", lambda path: scaled_venue(real_load(path), 0.05))
+    monkeypatch.setattr(cases_live, "GL_REPEAT", 5)
+    cfg = BenchConfig(quick=quick, repeat=5, warmup=0, repo=tmp_path, plots_dir=tmp_path / "img")
+    bake_sec, live_sec = cases_live.live_path(gl_ctx, cfg)
+    assert [r["surface"].split(",")[0] for r in bake_sec["rows"]] == ["analytic dome", "dome mesh"]
+    assert all(r["runs"] >= 5 and r["through mirror"] for r in bake_sec["rows"])
+    stages = [r["stage"] for r in live_sec["rows"]]
+    for needle in ("floor: fragment pass writing", "floor: fragment pass copying", "viewer map update (GL fragment",
+                   "viewer map + brightness, full recompute", "blend weights", "rasterizer build per render",
+                   "rasterize demo content", "compensation", "output: 8-bit PNG", "output: float EXR"):
+        assert any(s.startswith(needle) for s in stages), needle
+    assert all(r["runs"] >= 5 for r in live_sec["rows"])
+    assert "Target for the per-viewer-move update (under 5 ms" in live_sec["intro"]
+    assert ("NOT met" in live_sec["intro"]) == (min(r["median ms"] for r in live_sec["rows"]
+                                                    if r["stage"].startswith("viewer map update (GL")) >= 5.0)

@@ -165,6 +165,7 @@ def live_path(ctx, cfg) -> list[dict]:
 
     venue = load_venue(default_venue_path())
     rows_bake, rows_live = [], []
+    full_size_bake = None
     scales = (0.5,) if cfg.quick else (1.0,)  # full: the 1920x1080 only (a size costs ~6 bakes)
     for scale in scales:
         v = scaled_venue(venue, scale)
@@ -182,8 +183,11 @@ def live_path(ctx, cfg) -> list[dict]:
                 scene = build_trace_scene(v, geometry="exact")
                 n_tris = 0
                 vv = v
-            t = time_it(lambda: bake_projector(vv, proj, scene=scene), repeat=cfg.repeat,
+            last = {}
+            t = time_it(lambda: last.update(bake=bake_projector(vv, proj, scene=scene)), repeat=cfg.repeat,
                         warmup=1, budget_s=60)
+            if scale == 1.0 and geometry == "exact":
+                full_size_bake = last["bake"]  # the live rows below use this very bake
             rows_bake.append({
                 "projector": f"{proj.name} {res}", "surface": "analytic dome" if geometry == "exact"
                 else f"dome mesh, {n_tris} triangles", "through mirror": proj.mirror is not None,
@@ -193,7 +197,7 @@ def live_path(ctx, cfg) -> list[dict]:
     # live path at the projector's own resolution (1920x1080), one projector
     v = venue
     proj = v.projectors[0]
-    bake = bake_projector(v, proj, scene=build_trace_scene(v))
+    bake = full_size_bake if full_size_bake is not None else bake_projector(v, proj, scene=build_trace_scene(v))
     eye = np.asarray(v.viewer.position, dtype=np.float64)
     gl_rows, med = viewer_map_rows(ctx, bake, v, eye, repeat=max(cfg.repeat, GL_REPEAT), repeat_cpu=cfg.repeat)
     rows_live.extend(gl_rows)
