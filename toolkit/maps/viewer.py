@@ -1,7 +1,9 @@
 """Viewer-dependent perspective map (eq. 34a) and the brightness mask (eq. 32e / 34b). Pure numpy.
 
-These are the float64 references of the GL pass ``shaders/maps/viewer_map.comp``
-(:class:`toolkit.maps.gl_pass.ViewerMapPass`); the GLSL twins are in ``shaders/maps/viewer.glsl``.
+These are the float64 references of the GL passes of :class:`toolkit.maps.gl_pass.ViewerMapPass`
+(the per-move map-only pass ``shaders/maps/viewer_map_only.*`` and the full map + brightness pass
+``shaders/maps/viewer_map.*``); the GLSL twins are in ``shaders/maps/viewer.glsl``. The brightness
+does not depend on the eye: the pass computes it once, with :func:`brightness_mask`.
 
 - Perspective map: ``v = normalize(S - O) W'`` for every lit projector pixel (S from the bake's
   world-position pass, O the viewer's eye, W' an optional rotation, world frame by default).
