@@ -39,6 +39,10 @@ def test_packed_input_holds_float32_positions_and_the_unlit_marker(rng):
     assert pk.shape == (3, 5, 4) and pk.dtype == np.uint32
     np.testing.assert_array_equal(pk[ok][:, :3].view(np.float32), s[ok].astype(np.float32))
     assert pk[1, 2, 3] == UNLIT and (pk[1, 2, :3] == 0).all()
+    s2, n2 = s.copy(), n.copy()
+    s2[1, 2], n2[1, 2] = np.nan, np.nan  # whatever an unlit pixel holds
+    with np.errstate(all="raise"):
+        np.testing.assert_array_equal(pack_viewer_input(s2, ok, n2), pk)
     assert (pack_viewer_input(s, ok)[ok][:, 3] == 0).all()
 
 

@@ -73,7 +73,10 @@ def pack_viewer_input(world_position, valid, normals=None) -> np.ndarray:
     s = np.where(ok[..., None], np.asarray(world_position, dtype=np.float64), 0.0).astype(np.float32)
     out = np.empty(ok.shape + (4,), dtype=np.uint32)
     out[..., :3] = s.view(np.uint32)
-    word = np.zeros(ok.shape, dtype=np.uint32) if normals is None else oct_encode(normals)
+    if normals is None:
+        word = np.zeros(ok.shape, dtype=np.uint32)
+    else:  # unlit pixels may hold anything (NaN included): they get the marker
+        word = oct_encode(np.where(ok[..., None], np.nan_to_num(np.asarray(normals, dtype=np.float64)), 0.0))
     out[..., 3] = np.where(ok, word, np.uint32(UNLIT))
     return out
 
@@ -182,6 +185,7 @@ class ViewerMapPass:
         # without a rotation (a uniform mat3 product costs ~30% of the pass on llvmpipe)
         switches = {"VSTK_USE_NORMAL": int(normals is not None),
                     "VSTK_ROTATE": int(rotation is not None and not np.array_equal(rot, np.eye(3)))}
+        self.n_span_vertices = None  # fragment mode: vertices of the lit-tile spans it draws
         if mode == "compute":
             self.program = load_shader(ctx, "maps/viewer_map_only.comp", {"VSTK_LOCAL_X": lx, "VSTK_LOCAL_Y": ly,
                                                                           **switches})
