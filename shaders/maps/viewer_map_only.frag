@@ -1,6 +1,6 @@
 #version 430
 // Map-only update (per viewer move): v = normalize(S - O) W' from one packed RGBA32UI texel into one
-// RGBA32F target. Drawn over the lit 8x8-tile spans only (maps/viewer_spans.vert); the rest of the
+// RGBA32F target. Drawn over the lit-tile spans only (maps/viewer_spans.vert); the rest of the
 // target was cleared once. The brightness does not depend on the eye and is not recomputed here.
 // Compile-time switches (each measured: a uniform matrix product costs ~30% on llvmpipe):
 // VSTK_USE_NORMAL 0|1 (the lit-side test), VSTK_ROTATE 0|1 (the W' product of eq. 34a).

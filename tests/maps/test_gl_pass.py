@@ -66,9 +66,9 @@ def test_lit_spans_cover_every_lit_pixel_and_no_empty_tile(rng):
 @pytest.mark.gl
 @pytest.mark.parametrize("mode", ["fragment", "compute"])
 def test_map_only_update_matches_float64_and_skips_the_brightness(gl_ctx, rng, mode):
-    s, n = _dome(rng, (37, 61))  # not a multiple of the tile or work-group size
+    s, n = _dome(rng, (70, 150))  # not a multiple of the tile or work-group size
     ok = rng.random(s.shape[:2]) > 0.3
-    ok[:, 40:] = False  # whole unlit tiles: never drawn, must stay 0
+    ok[:, 128:] = False  # whole unlit 64 px tiles: never drawn, must stay 0
     path = rng.uniform(1.0, 5.0, ok.shape)
     cos = rng.uniform(0.0, 1.0, ok.shape)
     rot = np.array([[0.0, 1.0, 0.0], [-1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
@@ -86,6 +86,8 @@ def test_map_only_update_matches_float64_and_skips_the_brightness(gl_ctx, rng, m
             assert (v == vr).all()
             assert _max_angle(d[v], dr[v]) < GLSL_PARITY_RAD
             assert (d[~v] == 0).all()
+            if mode == "fragment":
+                assert gp.n_span_vertices == 2 * 6  # two tile rows, one span each
             assert gp.brightness_texture.read() == b0  # untouched by the map updates
             assert np.abs(b - br).max() < 1e-6
         assert 0.2 < vr.mean() < 0.7  # the last eye is inside: a real mix was checked before it

@@ -122,7 +122,7 @@ def viewer_map_rows(ctx, bake, venue, eye, *, repeat: int = GL_REPEAT, repeat_cp
                 label = f"viewer map + brightness, full recompute (GL {mode}: 2 RGBA32F in, 2 out)"
             else:
                 label = (f"viewer map update (GL {mode}, map only: 1 RGBA32UI texel in, 1 RGBA32F out"
-                         + (", lit tile spans)" if mode == "fragment" else ", unlit skipped)"))
+                         + (", lit 64x64 tile spans)" if mode == "fragment" else ", unlit skipped)"))
             med[f"{'full' if full else 'map'} {mode}"] = t.median_ms
             rows.append({"stage": label, "size": size, "median ms": t.median_ms, "min–max": _ms(t),
                          "runs": len(t.runs_ms), "vs numpy: max angle (rad) / mask diff px": check})

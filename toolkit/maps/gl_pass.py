@@ -8,7 +8,7 @@ sample directly: ``map_texture`` RGBA32F = v.xyz, valid; ``brightness_texture`` 
 
 The per-move pass is as cheap as llvmpipe allows (measured, see ``toolkit/bench/cases_live.py``):
 one RGBA32UI input texel a pixel (S as float32 bits + the lit-side normal as a 2 x snorm16
-octahedral word, or an "unlit" marker), one RGBA32F output, drawn over the lit 8x8-pixel tile
+octahedral word, or an "unlit" marker), one RGBA32F output, drawn over the lit 64x64-pixel tile
 spans only (unlit tiles are cleared once and never touched again). ``update(eye, brightness=True)``
 runs the full map + brightness pass instead (the GLSL brightness twin, two RGBA32F inputs and two
 outputs; kept for parity tests and the benchmark). The GL context is passed in; nothing here holds one.
@@ -27,8 +27,9 @@ MODES = ("fragment", "compute")
 LOCAL_SIZE = (64, 1)  # fastest of 16x16, 8x8, 32x4, 64x1, 128x1 on llvmpipe
 #: the packed-normal word of an unlit pixel (``VSTK_UNLIT`` in shaders/maps/viewer.glsl)
 UNLIT = 0x80008000
-#: edge of the tiles whose runs (spans) the map-only fragment pass draws, pixels
-SPAN_TILE = 8
+#: edge of the tiles whose runs (spans) the map-only fragment pass draws, pixels: llvmpipe bins the
+#: framebuffer in 64x64 tiles, and whole-tile spans measured a little faster than 8, 16 or 32
+SPAN_TILE = 64
 
 
 def oct_encode(normals) -> np.ndarray:
