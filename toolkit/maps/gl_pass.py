@@ -27,8 +27,8 @@ MODES = ("fragment", "compute")
 LOCAL_SIZE = (64, 1)  # fastest of 16x16, 8x8, 32x4, 64x1, 128x1 on llvmpipe
 #: the packed-normal word of an unlit pixel (``VSTK_UNLIT`` in shaders/maps/viewer.glsl)
 UNLIT = 0x80008000
-#: edge of the tiles whose runs (spans) the map-only fragment pass draws, pixels: llvmpipe bins the
-#: framebuffer in 64x64 tiles, and whole-tile spans measured a little faster than 8, 16 or 32
+#: edge of the tiles whose runs (spans) the map-only fragment pass draws, pixels. 8, 16, 32 and 64
+#: measured within noise of each other on llvmpipe; 64 is its bin size and gives the fewest triangles.
 SPAN_TILE = 64
 
 
