@@ -117,6 +117,66 @@ def test_tile_cones_are_conservative(demo, small_map):
             assert (g @ cones[i, j, 0, :3] >= np.cos(cones[i, j, 0, 3]) - 1e-12).all()
 
 
+@pytest.mark.parametrize("case", ["fisheye 96x72", "rectilinear 300x300"])
+def test_gpu_tile_cones_match_numpy_and_contain_every_direction(gl_ctx, small_map, case):
+    """tile_cones.comp (float32, every level, both margins) against the float64 numpy twin. The
+    300x300 rectilinear map has narrow 256-px top tiles of 65536 pixels: more loop iterations than
+    llvmpipe lets one invocation run (65535 in all), which a one-invocation-per-tile shader got wrong."""
+    from toolkit.raster.binning import MARGIN_MITER_PX
+
+    if case.startswith("fisheye"):
+        d, v = small_map
+        tile, coarse, levels = 8, 2, [8, 16, 32, 64, 128]
+    else:
+        d, v = rh.MapMaker(rh.rectilinear_dirs, (300, 300), fov_deg=60.0).map()
+        tile, coarse, levels = 16, 4, [16, 64, 256]
+    dgx, dgy = map_derivatives(d, v)
+    n_part = 0
+    with Rasterizer(gl_ctx, d, v, tile=tile, coarse=coarse) as r:
+        assert [lv["px"] for lv in r.levels] == levels
+        for lv in r.levels:
+            for miter, margin in ((True, MARGIN_MITER_PX), (False, 3.5)):
+                g = np.frombuffer(lv[("buf", miter)].read(), np.float32).reshape(lv["ny"], lv["nx"], 2, 4)
+                n = tile_cones(d, v, lv["px"], dgx, dgy, margin)
+                np.testing.assert_array_equal(g[..., 0, 3] < 0, n[..., 0, 3] < 0)  # empty tiles
+                full = n[..., 0, 3] >= np.pi - 1e-9
+                np.testing.assert_array_equal(g[..., 0, 3] >= np.pi - 1e-6, full)  # spread tiles
+                part = (n[..., 0, 3] >= 0) & ~full
+                ga = g[..., 0, :3].astype(np.float64)
+                ang = np.arctan2(np.linalg.norm(np.cross(ga, n[..., 0, :3]), axis=-1), np.sum(ga * n[..., 0, :3], -1))
+                assert (ang[part] < 1e-5).all()  # the same axes
+                n_part += int(part.sum())
+                np.testing.assert_allclose(g[..., 0, 3][part], n[..., 0, 3][part], atol=2e-5)
+                np.testing.assert_allclose(g[..., 1, 2][part], n[..., 1, 2][part], rtol=1e-4)  # max pixel angle
+                # conservative: every valid direction of every tile lies inside the float32 cone
+                px = lv["px"]
+                for i in range(lv["ny"]):
+                    for j in range(lv["nx"]):
+                        blk = (slice(i * px, (i + 1) * px), slice(j * px, (j + 1) * px))
+                        gg = d[blk][v[blk]]
+                        if len(gg) and g[i, j, 0, 3] < np.pi:
+                            assert (gg @ g[i, j, 0, :3].astype(np.float64) >= np.cos(g[i, j, 0, 3] - margin * g[i, j, 1, 2])).all()
+        assert n_part > 100
+        assert r.pixel_angle == pytest.approx(np.sqrt(np.maximum((dgx ** 2).sum(-1), (dgy ** 2).sum(-1))).max(), rel=1e-5)
+
+
+def test_set_map_gives_the_frame_of_a_new_rasterizer(gl_ctx, demo, small_map):
+    """A dynamic map: set_map on an existing rasterizer == a rasterizer made for the new map."""
+    d, v = small_map
+    d2, v2 = rh.MapMaker(rh.fisheye_dirs, (96, 72), fov_deg=160.0, rot=UP).map()
+    with Rasterizer(gl_ctx, d, v, tile=8) as r:
+        r.render(demo, EYE, "pstep", "depth")
+        times = r.set_map(d2, v2)
+        a = r.render(demo, EYE, "pstep", "depth")
+        with pytest.raises(Exception, match="new size needs a new Rasterizer"):
+            r.set_map(d2[:-1], v2[:-1])
+    assert set(times) == {"upload", "gpu"}
+    with Rasterizer(gl_ctx, d2, v2, tile=8) as r2:
+        b = r2.render(demo, EYE, "pstep", "depth")
+    np.testing.assert_array_equal(a.coverage, b.coverage)
+    np.testing.assert_array_equal(a.color, b.color)
+
+
 def test_packing_layout_matches_the_shader():
     sc = load_scene("builtin:demo")
     prims = build_primitives(sc, EYE)
@@ -243,3 +303,22 @@ def test_supersampled_map_blocks_are_subpixel_grids():
     assert ang.max() < 2e-3  # bilinear in a smooth map: close to the model's own sub-pixel directions
     assert np.all(dh[~vh] == 0) and np.isfinite(dh).all()
     np.testing.assert_array_equal(supersampled_map(d, v, 1)[0], d)
+
+
+def test_long_tile_lists_are_binned_finer_on_the_cpu(gl_ctx, demo, small_map, monkeypatch):
+    """llvmpipe runs at most 65535 loop iterations per invocation: lists longer than LOOP_LIMIT are
+    binned on the CPU one level finer (same frame), and an unsplittable one is a clear error."""
+    import toolkit.raster.gl_raster as glr
+
+    d, v = small_map
+    with Rasterizer(gl_ctx, d, v, tile=8, coarse=2) as r:
+        want = r.render(demo, EYE, "pstep", "depth")
+        top_max = max(int(np.diff(coarse_lists(r._level_cones(len(r.levels) - 1, True), want.prims.cap[:, :3],
+                                               prim_bins(want.prims, r.pixel_angle))[0]).max()), 1)
+        monkeypatch.setattr(glr, "LOOP_LIMIT", top_max // 3)
+        got = r.render(demo, EYE, "pstep", "depth")
+        np.testing.assert_array_equal(got.coverage, want.coverage)
+        np.testing.assert_array_equal(got.color, want.color)
+        monkeypatch.setattr(glr, "LOOP_LIMIT", 1)
+        with pytest.raises(Exception, match="overlap one 8-px tile"):
+            r.render(demo, EYE, "pstep", "depth")

@@ -1,9 +1,11 @@
 """The GL rasterizer: moderngl compute shaders with hierarchical tile binning.
 
-Per map (once, :class:`Rasterizer`): the directions are uploaded, ``map_prep.comp`` computes the
-derivative textures and gpstep's delta on the GPU, and the bounding cones of the tiles of every
-binning level (fine: ``tile`` px, then ``coarse`` times larger up to >= 128 px) are computed in numpy,
-for two ramp margins (1.5 px with the miter test, 3.5 px without).
+Per map (:class:`Rasterizer`, again on :meth:`Rasterizer.set_map` for a dynamic map such as the
+viewer map after the eye moved): the directions are uploaded, ``map_prep.comp`` computes the
+derivative textures and gpstep's delta, and ``tile_cones.comp`` the bounding cones of the tiles of
+every binning level (fine: ``tile`` px, then ``coarse`` times larger up to >= 128 px), for two ramp
+margins (1.5 px with the miter test, 3.5 px without), all on the GPU (numpy twins:
+:func:`toolkit.raster.steps.map_derivatives`, :func:`toolkit.raster.binning.tile_cones`).
 
 Per frame (:meth:`Rasterizer.render`):
 
@@ -30,14 +32,16 @@ import numpy as np
 
 from toolkit.errors import InputError
 from toolkit.gl import load_shader
-from toolkit.raster.binning import MARGIN_MITER_PX, MARGIN_PX, coarse_lists, prim_bins, tile_cones
+from toolkit.raster.binning import MARGIN_MITER_PX, MARGIN_PX, coarse_lists, prim_bins
 from toolkit.raster.primitives import FLAG_BUMP, FLAG_NORMAL, FLAG_TEXTURE, LINE, PARTICLE, TRI, build_primitives
 from toolkit.raster.reference import check_options
 from toolkit.raster.result import RasterResult, box_resolve
-from toolkit.raster.steps import map_derivatives
 from toolkit.shading.lighting import LIGHT_CODES, REFLECTION_CODES
 
 PRIM_NQ = 16
+#: llvmpipe ends a shader invocation's loops after 65535 iterations in all (its loop limiter); every
+#: list one invocation walks must be shorter (GPUs have no such limit)
+LOOP_LIMIT = 65_000
 STEP_CODES = {"bstep": 0, "pstep": 1, "gpstep": 2}
 HSR_CODES = {"depth": 0, "front-to-back": 1, "sum": 2}
 RAMP_CODES = {"grad": 0, "fwidth": 1}
@@ -150,36 +154,24 @@ class Rasterizer:
                 dirs, valid = supersampled_map(dirs, valid, supersample)
         if delta_kind not in ("eq3a", "grad"):
             raise InputError(f"delta_kind {delta_kind!r} (allowed: eq3a, grad)")
-        dirs = np.where(valid[..., None] & np.isfinite(dirs), dirs, 0.0)
         self.ctx = ctx
         self.H, self.W = valid.shape
         self.tile, self.coarse = tile, coarse
-        self.dirs, self.valid = dirs, valid
         self._programs: dict = {}
-        mp = np.concatenate([dirs, valid[..., None].astype(np.float64)], axis=-1).astype(np.float32)
-        self.map_buf = ctx.buffer(mp.tobytes())
+        self._bufs: dict = {}
+        self._prep = load_shader(ctx, "raster/map_prep.comp", {"DELTA_KIND": 0 if delta_kind == "eq3a" else 1})
+        self._cones = load_shader(ctx, "raster/tile_cones.comp")
+        self.map_buf = ctx.buffer(reserve=self.H * self.W * 16)
         self.deriv_buf = ctx.buffer(reserve=self.H * self.W * 32)
-        prep = load_shader(ctx, "raster/map_prep.comp", {"DELTA_KIND": 0 if delta_kind == "eq3a" else 1})
-        self.map_buf.bind_to_storage_buffer(0)
-        self.deriv_buf.bind_to_storage_buffer(1)
-        prep["size"] = (self.W, self.H)
-        prep.run(-(-self.W // 16), -(-self.H // 16))
-        ctx.memory_barrier()
-        prep.release()
-        dgx, dgy = map_derivatives(dirs, valid)
-        self.pixel_angle = float(np.sqrt(np.maximum((dgx ** 2).sum(-1), (dgy ** 2).sum(-1))).max())
         # binning levels: fine tiles of `tile` px, then `coarse` times larger until >= 128 px; the
         # top level is binned in numpy, the others on the GPU. Cones for both ramp margins.
         self.levels = []
         px = tile
         while True:
-            lv = {"px": px}
-            for miter, margin in ((True, MARGIN_MITER_PX), (False, MARGIN_PX)):
-                cones = tile_cones(dirs, valid, px, dgx, dgy, margin)
-                lv["ny"], lv["nx"] = cones.shape[:2]
-                lv[("cones", miter)] = cones.reshape(-1, 2, 4)
-                lv[("buf", miter)] = ctx.buffer(cones.astype(np.float32).tobytes())
+            lv = {"px": px, "ny": -(-self.H // px), "nx": -(-self.W // px)}
             lv["n"] = lv["ny"] * lv["nx"]
+            for miter in (True, False):
+                lv[("buf", miter)] = ctx.buffer(reserve=lv["n"] * 32)
             self.levels.append(lv)
             if px >= 128 or (lv["nx"] == 1 and lv["ny"] == 1):
                 break
@@ -192,7 +184,69 @@ class Rasterizer:
             lv["parent"] = (ty // coarse) * up["nx"] + tx // coarse
         self.out_buf = ctx.buffer(reserve=self.H * self.W * 32)
         self.nrm_buf = ctx.buffer(reserve=self.H * self.W * 16)
-        self._bufs: dict = {}
+        self._set_map_arrays(dirs, valid)
+
+    def set_map(self, dirs, valid) -> dict:
+        """Replace the map (same size): a dynamic map, e.g. the viewer map after the eye moved.
+
+        Everything per map runs again on the GPU (derivatives, gpstep's delta, the tile cones of every
+        binning level); only the top level's cones (a few hundred tiles) come back for the numpy
+        coarse binning. Returns the stage times in ms (``upload``, ``gpu``).
+        """
+        dirs = np.asarray(dirs, dtype=np.float64)
+        valid = np.asarray(valid, dtype=bool)
+        if self.supersample > 1:
+            from toolkit.raster.map_input import supersampled_map
+
+            dirs, valid = supersampled_map(dirs, valid, self.supersample)
+        if valid.shape != (self.H, self.W) or dirs.shape != (self.H, self.W, 3):
+            raise InputError(f"set_map: map {dirs.shape} / {valid.shape}, this rasterizer's is {(self.H, self.W, 3)} "
+                             "(a new size needs a new Rasterizer)")
+        return self._set_map_arrays(dirs, valid)
+
+    def _set_map_arrays(self, dirs, valid) -> dict:
+        ctx = self.ctx
+        t0 = time.perf_counter()
+        ok = valid & np.isfinite(dirs).all(axis=-1)
+        dirs = np.where(ok[..., None], dirs, 0.0)
+        self.dirs, self.valid = dirs, valid
+        mp = np.empty((self.H, self.W, 4), np.float32)
+        mp[..., :3] = dirs
+        mp[..., 3] = valid
+        self.map_buf.write(mp)
+        t1 = time.perf_counter()
+        self.map_buf.bind_to_storage_buffer(0)
+        self.deriv_buf.bind_to_storage_buffer(1)
+        self._prep["size"] = (self.W, self.H)
+        self._prep.run(-(-self.W // 16), -(-self.H // 16))
+        ctx.memory_barrier()
+        cones = self._cones
+        _set(cones, "size", (self.W, self.H))
+        _set(cones, "margins", (float(MARGIN_MITER_PX), float(MARGIN_PX)))
+        for lv in self.levels:
+            lv[("buf", True)].bind_to_storage_buffer(2)
+            lv[("buf", False)].bind_to_storage_buffer(3)
+            _set(cones, "tile", lv["px"])
+            _set(cones, "ntiles", (lv["nx"], lv["ny"]))
+            cones.run(lv["n"])  # one workgroup per tile
+        ctx.memory_barrier()
+        for lv in self.levels:  # CPU copies are stale now
+            lv.pop(("cones", True), None)
+            lv.pop(("cones", False), None)
+        top = self.levels[-1]
+        for miter in (True, False):
+            self._level_cones(len(self.levels) - 1, miter)
+        # the map's largest pixel angle (the top level's tiles cover every pixel)
+        self.pixel_angle = float(top[("cones", True)][:, 1, 2].max()) if top["n"] else 0.0
+        return {"upload": 1e3 * (t1 - t0), "gpu": 1e3 * (time.perf_counter() - t1)}
+
+    def _level_cones(self, k: int, miter: bool) -> np.ndarray:
+        """Cones ``(n, 2, 4)`` of binning level ``k`` on the CPU (the top level's are kept; finer ones are
+        read back when a frame needs them, see :meth:`render`)."""
+        lv = self.levels[k]
+        if ("cones", miter) not in lv:
+            lv[("cones", miter)] = np.frombuffer(lv[("buf", miter)].read(), dtype=np.float32).reshape(-1, 2, 4).astype(np.float64)
+        return lv[("cones", miter)]
 
     def derivatives(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The GPU-computed ``dG/dx (H, W, 3)``, ``dG/dy (H, W, 3)`` and delta ``(H, W)`` (float32)."""
@@ -246,12 +300,22 @@ class Rasterizer:
         lights = pack_lights(scene.lights, eye)
         tb = time.perf_counter()
         bins = prim_bins(prims, self.pixel_angle)
-        top = self.levels[-1]
-        coff, clist = coarse_lists(top[("cones", bool(miter))], prims.cap[:, :3], bins)
+        # the CPU bins the top level; a GPU invocation then walks one parent list, so no list may be
+        # longer than llvmpipe's 65535 loop iterations per invocation: bin finer levels on the CPU too
+        # until every list fits
+        k_top = len(self.levels) - 1
+        coff, clist = coarse_lists(self._level_cones(k_top, miter), prims.cap[:, :3], bins)
+        while k_top > 0 and int(np.diff(coff).max(initial=0)) > LOOP_LIMIT:
+            k_top -= 1
+            coff, clist = coarse_lists(self._level_cones(k_top, miter), prims.cap[:, :3], bins)
+        if int(np.diff(coff).max(initial=0)) > LOOP_LIMIT:
+            raise InputError(f"{int(np.diff(coff).max())} primitives overlap one {self.tile}-px tile of the map "
+                             f"(at most {LOOP_LIMIT}: llvmpipe's loop limit); use a smaller tile or fewer primitives")
+        levels = self.levels[:k_top + 1]
         ccount = np.diff(coff).astype(np.int64)
         recs = [np.stack([coff[:-1], ccount], axis=1).astype(np.int32)]
         caps = [ccount]
-        for lv in self.levels[-2::-1]:  # capacities: a tile's list is at most its top-level ancestor's
+        for lv in levels[-2::-1]:  # capacities: a tile's list is at most its top-level ancestor's
             cap = caps[-1][lv["parent"]]
             rec_ = np.zeros((lv["n"], 2), np.int32)
             rec_[1:, 0] = np.cumsum(cap)[:-1]
@@ -280,7 +344,7 @@ class Rasterizer:
                         "HAS_PARTICLE": int(PARTICLE in kinds), "NEED_TEX": int(bool(fl & FLAG_TEXTURE)),
                         "NEED_NORMAL": int(bool(fl & FLAG_NORMAL)), "NEED_BUMP": int(bool(fl & FLAG_BUMP))})
         binp = self._program("raster/bin_refine.comp", {})
-        chain = self.levels[::-1]
+        chain = levels[::-1]
         for k in range(1, len(chain)):
             child, parent = chain[k], chain[k - 1]
             child[("buf", bool(miter))].bind_to_storage_buffer(3)
@@ -342,6 +406,8 @@ class Rasterizer:
         for b in [self.map_buf, self.deriv_buf, self.out_buf, self.nrm_buf,
                   *[lv[("buf", m)] for lv in self.levels for m in (True, False)], *self._bufs.values()]:
             b.release()
+        self._prep.release()
+        self._cones.release()
         for p in self._programs.values():
             p.release()
         self._bufs.clear()
