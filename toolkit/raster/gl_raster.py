@@ -204,8 +204,24 @@ class Rasterizer:
                              "(a new size needs a new Rasterizer)")
         return self._set_map_arrays(dirs, valid)
 
+    def set_map_texture(self, texture) -> dict:
+        """Replace the map from a GPU texture, with no CPU round trip: RGBA32F of the map's size, R, G, B
+        the unit direction and A the validity (0 or 1), e.g. ``ViewerMapPass.map_texture`` after
+        ``update(eye)``. Copied on the GPU into the rasterizer's map buffer, then as :meth:`set_map`.
+        Not with ``supersample > 1`` (the sub-pixel map is made on the CPU).
+        """
+        if self.supersample > 1:
+            raise InputError("set_map_texture: not with supersample > 1 (use set_map)")
+        if tuple(texture.size) != (self.W, self.H) or texture.components != 4 or texture.dtype != "f4":
+            raise InputError(f"set_map_texture: texture {texture.size[0]}x{texture.size[1]}, {texture.components} "
+                             f"components, {texture.dtype} (expected {self.W}x{self.H}, 4 components, f4)")
+        t0 = time.perf_counter()
+        texture.read_into(self.map_buf)
+        self.dirs = self.valid = None  # the map lives on the GPU only
+        t1 = time.perf_counter()
+        return self._gpu_map_work(t0, t1)
+
     def _set_map_arrays(self, dirs, valid) -> dict:
-        ctx = self.ctx
         t0 = time.perf_counter()
         ok = valid & np.isfinite(dirs).all(axis=-1)
         dirs = np.where(ok[..., None], dirs, 0.0)
@@ -214,7 +230,10 @@ class Rasterizer:
         mp[..., :3] = dirs
         mp[..., 3] = valid
         self.map_buf.write(mp)
-        t1 = time.perf_counter()
+        return self._gpu_map_work(t0, time.perf_counter())
+
+    def _gpu_map_work(self, t0: float, t1: float) -> dict:
+        ctx = self.ctx
         self.map_buf.bind_to_storage_buffer(0)
         self.deriv_buf.bind_to_storage_buffer(1)
         self._prep["size"] = (self.W, self.H)
