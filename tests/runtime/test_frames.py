@@ -117,3 +117,29 @@ def test_audience_sees_the_content(gl_ctx, tmp_path, venue_name, scale, min_psnr
     psnr = 10 * np.log10(1 / np.mean(err ** 2))
     assert psnr > min_psnr, psnr
     assert np.isfinite(sim["radiance"]).all()
+
+
+def test_renderer_reuses_its_rasterizers_as_the_eye_moves(gl_ctx, tmp_path):
+    """A second render for a new eye (set_map on the kept rasterizers) equals a fresh renderer's."""
+    from toolkit.bake.cache import bake_venue
+    from toolkit.raster import load_scene
+    from toolkit.runtime.frames import VenueRenderer
+    from toolkit.venue import load_venue
+    from toolkit.venue.resize import scaled_venue
+
+    venue = scaled_venue(load_venue(VENUES / "mirror-dome.yaml"), 0.125)
+    bakes = bake_venue(venue, tmp_path / "bake")
+    scene = load_scene("builtin:demo")
+    eye0 = np.asarray(venue.viewer.position, dtype=np.float64)
+    eye1 = eye0 + np.array([0.3, -0.2, 0.1])
+    with VenueRenderer(gl_ctx, venue, bakes) as vr:
+        vr.render(scene, eye0)
+        kept = dict(vr._rasterizers)
+        moved, _ = vr.render(scene, eye1)
+        assert vr._rasterizers == kept and len(kept) == len(venue.projectors)  # the same objects, reused
+    with VenueRenderer(gl_ctx, venue, bakes) as fresh:
+        want, _ = fresh.render(scene, eye1)
+    for a, b in zip(moved, want):
+        np.testing.assert_array_equal(a.coverage, b.coverage)
+        np.testing.assert_array_equal(a.signal, b.signal)
+        assert a.coverage.sum() > 10

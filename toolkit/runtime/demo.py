@@ -116,7 +116,8 @@ def run_demo(out_dir, venue_path=None, *, scale: float = 0.5, log: Callable[[str
     with gl_context() as ctx:
         renderer = renderer_string(ctx)
         t = time.perf_counter()
-        frames, _ = VenueRenderer(ctx, venue, bakes).render(scene, eye)
+        with VenueRenderer(ctx, venue, bakes) as vr:
+            frames, _ = vr.render(scene, eye)
         timings["render_s"] = time.perf_counter() - t
         write_frames(frames, out / "frames")
         view_dirs, view_valid, _ = audience_view_dirs(maps)

@@ -7,10 +7,11 @@ Data flow for one viewer position ``eye``::
                    ->  compensate: linear colour x brightness x blend weight, encoded with the
                        projector's gamma  ->  PNG (8/16-bit) / EXR (linear)
 
-The GL context is passed in. The viewer map changes with the eye, so each call builds one
-:class:`toolkit.raster.Rasterizer` per projector (map upload, derivatives and tile cones) and
-releases it; a live loop that keeps the map on the GPU (``toolkit.maps.gl_pass.ViewerMapPass``
-feeding the rasterizer directly) is not built yet.
+The GL context is passed in. The viewer map changes with the eye: the renderer keeps one
+:class:`toolkit.raster.Rasterizer` per projector and hands it each new map with ``set_map`` (the
+derivatives and tile cones are recomputed on the GPU); :meth:`VenueRenderer.close` releases them.
+A live loop can keep the map on the GPU altogether: ``toolkit.maps.gl_pass.ViewerMapPass.update``
+then ``Rasterizer.set_map_texture`` (no serial-port loop drives it yet).
 """
 
 from __future__ import annotations
@@ -66,7 +67,8 @@ def compensate(color: np.ndarray, valid: np.ndarray, brightness: np.ndarray | No
 
 
 class VenueRenderer:
-    """Render content for every projector of a baked venue (one :class:`Rasterizer` per projector).
+    """Render content for every projector of a baked venue (one :class:`Rasterizer` per projector, kept
+    between renders; use as a context manager or call :meth:`close`).
 
     Parameters
     ----------
@@ -79,6 +81,19 @@ class VenueRenderer:
         self.ctx, self.venue, self.bakes = ctx, venue, bakes
         self.step, self.hsr, self.tile = step, hsr, tile
         self._gamma = {p.name: float(p.brightness.gamma) for p in venue.projectors}
+        self._rasterizers: dict = {}
+
+    def close(self) -> None:
+        """Release the per-projector rasterizers (GL buffers and programs)."""
+        for r in self._rasterizers.values():
+            r.release()
+        self._rasterizers.clear()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
 
     def render(self, scene, eye) -> tuple[list[ProjectorFrame], object]:
         """Frames of ``scene`` for a viewer at ``eye (3,)``; returns ``(frames, maps_result)``."""
@@ -93,8 +108,14 @@ class VenueRenderer:
         frames = []
         for pm in maps.projectors:
             t1 = time.perf_counter()
-            with Rasterizer(self.ctx, pm.dirs, pm.valid, tile=self.tile) as rast:
-                res = rast.render(scene, maps.eye, step=self.step, hsr=self.hsr)
+            rast = self._rasterizers.get(pm.name)
+            if rast is not None and rast.valid is not None and rast.valid.shape == pm.valid.shape:
+                rast.set_map(pm.dirs, pm.valid)
+            else:
+                if rast is not None:
+                    rast.release()
+                rast = self._rasterizers[pm.name] = Rasterizer(self.ctx, pm.dirs, pm.valid, tile=self.tile)
+            res = rast.render(scene, maps.eye, step=self.step, hsr=self.hsr)
             t2 = time.perf_counter()
             gamma = self._gamma.get(pm.name, 2.2)
             lin, sig = compensate(res.color, pm.valid, pm.brightness, pm.blend_weight, gamma)

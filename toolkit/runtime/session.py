@@ -43,7 +43,8 @@ def render_venue(venue_path, out_dir, *, content: str | None = None, eye=None,
     bakes = bake_venue(v, Path(bake_dir) if bake_dir is not None else out_dir / "bake",
                        progress=lambda n, s, *frac: None if frac else log(f"bake {n}: {s}"))
     with gl_context() as ctx:
-        frames, maps = VenueRenderer(ctx, v, bakes, step=step, hsr=hsr).render(scene, eye)
+        with VenueRenderer(ctx, v, bakes, step=step, hsr=hsr) as vr:
+            frames, maps = vr.render(scene, eye)
     for what, why in maps.skipped.items():
         log(f"skipped {what}: {why}")
     for w in maps.warnings:
