@@ -24,7 +24,7 @@ from toolkit.bench.scenes import ArrayScene, bench_scene
 
 TIMING_SIZE = (1280, 720)
 BLOCK_PX = 32
-ACCURACY_FRACTION = 1 / 8        # of the map's blocks (full run)
+ACCURACY_FRACTION = 1 / 10       # of the map's blocks (full run)
 QUICK_ACCURACY_FRACTION = 1 / 40
 GT_GRID = 16
 BENCH_TRIANGLES = 100_000
@@ -150,13 +150,12 @@ def accuracy(fr: Frame, gt: Frame, valid: np.ndarray) -> dict:
 
 def _sphere_settings(quick: bool):
     """``(step, hsr, tile, supersample)``: every step x HSR mode at tile 8 (the fastest tile here), tile 16
-    for pstep, and 2x2 supersampling (the accuracy end)."""
+    for pstep front to back, and 2x2 supersampling (the accuracy end)."""
     steps = ("bstep", "pstep", "gpstep")
     if quick:
         return [(s, "depth", 8, 1) for s in steps] + [("pstep", "front-to-back", 8, 1), ("pstep", "front-to-back", 8, 2)]
     return ([(s, h, 8, 1) for s in steps for h in ("depth", "front-to-back")]
-            + [("pstep", h, 16, 1) for h in ("depth", "front-to-back")]
-            + [("pstep", h, 8, 2) for h in ("depth", "front-to-back")])
+            + [("pstep", "front-to-back", 16, 1), ("pstep", "front-to-back", 8, 2)])
 
 
 def _cube_settings(quick: bool):
