@@ -125,3 +125,60 @@ def test_universal_to_universal_eq26():
     assert inside.mean() > 0.5
     err = _angle(_decode(out)[inside], ref[inside])
     assert np.median(err) < 0.01 and np.percentile(err, 99) < 0.03
+
+
+def _aa_levels_whole(rs, xy, ok):
+    """The footprint levels from one np.gradient over the whole map (the definition)."""
+    from toolkit.projection.convert import AA_MAX
+
+    wi = rs.in_size[0]
+    grads = []
+    for axis in (0, 1):
+        g = np.gradient(xy, axis=axis)
+        if rs.wrap:
+            gx = g[..., 0]
+            gx = np.where(gx > wi / 4, gx - wi / 2, np.where(gx < -wi / 4, gx + wi / 2, gx))
+            g = np.stack([gx, g[..., 1]], axis=-1)
+        grads.append(np.linalg.norm(g, axis=-1))
+    foot = np.maximum(grads[0], grads[1])
+    foot = np.where(ok & np.isfinite(foot), foot, 1.0)
+    return np.clip(np.ceil(foot - 1e-9), 1, AA_MAX).astype(np.int64)
+
+
+@pytest.mark.parametrize("src,dst", [("equirect", "fisheye:fov=200"), ("cubemap", "dome:tilt=20")])
+def test_aa_plan_does_not_depend_on_chunks_or_threads(src, dst, monkeypatch, rng):
+    import toolkit.projection.convert as conv
+    import toolkit.projection.maps as maps
+
+    in_size = (6 * 40, 40) if src == "cubemap" else (400, 200)
+    img = rng.random((in_size[1], in_size[0], 3), dtype=np.float32)
+    a = Resampler(src, in_size, dst, (47, 33), "aa")
+    monkeypatch.setattr(conv, "CHUNK_PIXELS", 47 * 2)  # 2 rows (or 94 samples) per chunk
+    monkeypatch.setattr(conv, "_REMAP_ROWS", 7)  # the blocks of apply
+    monkeypatch.setattr(maps, "THREADS", 3)
+    b = Resampler(src, in_size, dst, (47, 33), "aa")
+    assert np.array_equal(a.levels, b.levels) and a.levels.max() > 1
+    xy, ok = conv.source_coordinates(src, in_size, dst, (47, 33))
+    assert np.array_equal(b.levels, _aa_levels_whole(b, b._keep_in_face(xy, 0), ok))
+    for pa, pb in zip(a.plan, b.plan):
+        assert all(np.array_equal(x, y) for x, y in zip(pa, pb))
+    assert np.array_equal(a.coverage, b.coverage)
+    assert np.array_equal(a.apply(img), b.apply(img))
+
+
+def test_source_coordinates_of_points_match_the_pixel_centres(monkeypatch):
+    import toolkit.projection.convert as conv
+    from toolkit.projection import pixel_centres
+
+    xy, ok = conv.source_coordinates("equirect", (256, 128), "dome", (31, 29))
+    monkeypatch.setattr(conv, "CHUNK_PIXELS", 50)
+    xy2, ok2 = conv.source_coordinates("equirect", (256, 128), "dome", (31, 29), pixel_centres((31, 29)), threads=2)
+    assert np.array_equal(xy, xy2) and np.array_equal(ok, ok2) and not ok.all()
+    assert np.all(xy[~ok] == 0)
+
+
+def test_filters_mask_invalid_pixels_to_zero(rng):
+    img = rng.random((64, 128, 3), dtype=np.float32) + 0.5
+    for filt in ("nearest", "bilinear", "bicubic"):
+        out, cov = convert_image(img, "equirect", "dome", (40, 40), filt)
+        assert out.dtype == np.float32 and np.all(out[cov == 0] == 0) and np.all(out[cov == 1] > 0)

@@ -21,7 +21,8 @@ import numpy as np
 
 from toolkit.errors import InputError
 
-__all__ = ["AOV_TYPES", "PerspectiveModel", "ViewModel", "aov_scale", "finite_rows", "normalize", "pixel_centres"]
+__all__ = ["AOV_TYPES", "PerspectiveModel", "ViewModel", "aov_scale", "finite_rows", "mask_rows", "normalize",
+           "pixel_centres"]
 
 AOV_TYPES = ("horizontal", "vertical", "diagonal", "horizontal4x3")
 
@@ -125,9 +126,10 @@ EDGE_SLACK = 1e-12
 def _inside(st, ok):
     """Mask ``st`` to ``[0, 1]^2`` (with :data:`EDGE_SLACK`, clipped); invalid entries become 0."""
     ok = ok & finite_rows(st)
-    st = np.where(ok[..., None], st, 0.0)
-    ok &= np.all((st >= -EDGE_SLACK) & (st <= 1.0 + EDGE_SLACK), axis=-1)
-    return np.where(ok[..., None], np.clip(st, 0.0, 1.0), 0.0), ok
+    st = mask_rows(st, ok)
+    for i in range(st.shape[-1]):
+        ok &= (st[..., i] >= -EDGE_SLACK) & (st[..., i] <= 1.0 + EDGE_SLACK)
+    return mask_rows(np.clip(st, 0.0, 1.0), ok), ok
 
 
 def _guarded(fn):
@@ -246,7 +248,7 @@ class ViewModel(PerspectiveModel):
 
     def project(self, dirs, size):
         v = as_points(dirs, 3, "dirs")
-        v, ok = normalize(np.where(finite_rows(v)[..., None], v, 0.0))
+        v, ok = normalize(mask_rows(v, finite_rows(v)))
         f, ok2 = self._project_f(v)
         ok = ok & ok2
         st = self.f_to_st(np.where(ok[..., None], f, 0.0), size)

@@ -13,7 +13,8 @@ from __future__ import annotations
 import numpy as np
 
 from toolkit.errors import InputError
-from toolkit.projection.base import _size, pixel_centres
+from toolkit.projection.base import _norm, _size, mask_rows, pixel_centres
+from toolkit.projection.maps import CHUNK_PIXELS, run_chunks
 from toolkit.projection.spec import parse_model
 
 __all__ = ["FILTERS", "AA_MAX", "Resampler", "convert_image", "source_coordinates"]
@@ -28,7 +29,7 @@ def _wraps(model) -> bool:
     return model.name == "equirect" and model.params["hfov"] == 360.0
 
 
-def source_coordinates(from_model, in_size, to_model, out_size, st_out=None):
+def source_coordinates(from_model, in_size, to_model, out_size, st_out=None, *, threads=None):
     """Input-picture pixel coordinates (cv2 convention, pixel centre = integer) of output points.
 
     Parameters
@@ -38,6 +39,9 @@ def source_coordinates(from_model, in_size, to_model, out_size, st_out=None):
         ``(width, height)`` of the input and output pictures.
     st_out : (..., 2) float64, optional
         Output picture coordinates; default: the output pixel centres ``(H, W, 2)``.
+    threads : int, optional
+        Chunks computed at once (see :func:`toolkit.projection.maps.run_chunks`); every point is
+        computed on its own, so the result does not depend on it.
 
     Returns
     -------
@@ -47,14 +51,36 @@ def source_coordinates(from_model, in_size, to_model, out_size, st_out=None):
         The output point sees a direction and the input picture shows it.
     """
     src, dst = parse_model(from_model), parse_model(to_model)
-    wi, hi = _size(in_size)
+    in_size, out_size = _size(in_size), _size(out_size)
     if st_out is None:
-        st_out = pixel_centres(out_size)
+        w, h = out_size
+        xy = np.empty((h, w, 2))
+        ok = np.empty((h, w), dtype=bool)
+
+        def rows(r0, r1):
+            xy[r0:r1], ok[r0:r1] = _source_xy(src, in_size, dst, out_size, pixel_centres(out_size, (r0, r1)))
+
+        run_chunks(h, max(1, CHUNK_PIXELS // w), rows, threads)
+        return xy, ok
+    st = np.asarray(st_out, dtype=np.float64)
+    flat = st.reshape(-1, 2)
+    xy = np.empty(flat.shape)
+    ok = np.empty(flat.shape[0], dtype=bool)
+
+    def points(i0, i1):
+        xy[i0:i1], ok[i0:i1] = _source_xy(src, in_size, dst, out_size, flat[i0:i1])
+
+    run_chunks(flat.shape[0], CHUNK_PIXELS, points, threads)
+    return xy.reshape(st.shape), ok.reshape(st.shape[:-1])
+
+
+def _source_xy(src, in_size, dst, out_size, st_out):
+    """:func:`source_coordinates` of one chunk of points."""
     dirs, ok = dst.unproject(st_out, out_size)
     st_in, ok2 = src.project(dirs, in_size)
     ok = ok & ok2
-    xy = st_in * np.array([wi, hi], dtype=np.float64) - 0.5
-    return np.where(ok[..., None], xy, 0.0), ok
+    xy = st_in * np.array(in_size, dtype=np.float64) - 0.5
+    return mask_rows(xy, ok), ok
 
 
 class Resampler:
@@ -104,22 +130,43 @@ class Resampler:
         return np.stack([x, xy[..., 1]], axis=-1)
 
     def _aa_levels(self, xy, ok):
-        """Per output pixel ``n``: ceil of the largest input-pixel footprint of one output pixel."""
+        """Per output pixel ``n``: ceil of the largest input-pixel footprint of one output pixel.
+
+        ``np.gradient`` along the output rows and columns, in row chunks with one halo row (the same
+        central and one-sided differences as one call on the whole map) on threads.
+        """
         wi = self.in_size[0]
-        grads = []
-        for axis in (0, 1):
-            g = np.gradient(xy, axis=axis)  # (H, W, 2) derivative along output rows / columns
-            if self.wrap:
-                gx = g[..., 0]
-                gx = np.where(gx > wi / 4, gx - wi / 2, np.where(gx < -wi / 4, gx + wi / 2, gx))
-                g = np.stack([gx, g[..., 1]], axis=-1)
-            grads.append(np.linalg.norm(g, axis=-1))
-        # np.gradient mixes in invalid neighbours at the edge of the valid set: cap by AA_MAX anyway
-        foot = np.maximum(grads[0], grads[1])
-        foot = np.where(ok & np.isfinite(foot), foot, 1.0)
-        return np.clip(np.ceil(foot - 1e-9), 1, AA_MAX).astype(np.int64)
+        h = xy.shape[0]
+        levels = np.empty(xy.shape[:2], dtype=np.int64)
+
+        def rows(r0, r1):
+            a, b = max(r0 - 1, 0), min(r1 + 1, h)
+            grads = []
+            for axis in (0, 1):
+                g = np.gradient(xy[a:b] if axis == 0 else xy[r0:r1], axis=axis)
+                if axis == 0:
+                    g = g[r0 - a:r1 - a]  # drop the halo rows
+                if self.wrap:
+                    gx = g[..., 0]
+                    gx = np.where(gx > wi / 4, gx - wi / 2, np.where(gx < -wi / 4, gx + wi / 2, gx))
+                    g = np.stack([gx, g[..., 1]], axis=-1)
+                grads.append(_norm(g))  # np.linalg.norm(g, axis=-1), element-wise
+            # np.gradient mixes in invalid neighbours at the edge of the valid set: cap by AA_MAX anyway
+            foot = np.maximum(grads[0], grads[1])
+            foot = np.where(ok[r0:r1] & np.isfinite(foot), foot, 1.0)
+            levels[r0:r1] = np.clip(np.ceil(foot - 1e-9), 1, AA_MAX)
+
+        if h < 2:
+            np.gradient(xy, axis=0)  # raises as for the whole map
+        run_chunks(h, max(1, CHUNK_PIXELS // max(1, xy.shape[1])), rows)
+        return levels
 
     def _plan_aa(self):
+        """Per level ``n``: the ``n x n`` sample coordinates (float32) and weights of its pixels.
+
+        The samples are computed in chunks of :data:`~toolkit.projection.maps.CHUNK_PIXELS` points on
+        threads and written straight into the float32 plan (no float64 array of every sample).
+        """
         w, h = self.out_size
         self.plan = []
         cov = np.zeros((h, w), dtype=np.float32)
@@ -128,15 +175,24 @@ class Resampler:
             if rows.size == 0:
                 continue
             offs = (np.arange(n) + 0.5) / n - 0.5
-            ox, oy = np.meshgrid(offs, offs)
-            px = (cols[:, None] + 0.5 + ox.reshape(1, -1)) / w
-            py = (rows[:, None] + 0.5 + oy.reshape(1, -1)) / h
-            xy, ok = source_coordinates(self.src, self.in_size, self.dst, self.out_size, np.stack([px, py], -1))
-            xy = self._keep_in_face(xy, 0)
-            weight = ok.astype(np.float32)
+            ox, oy = (o.reshape(1, -1) for o in np.meshgrid(offs, offs))
+            mx = np.empty((rows.size, n * n), dtype=np.float32)
+            my = np.empty_like(mx)
+            weight = np.empty_like(mx)
+
+            def pixels(i0, i1, rows=rows, cols=cols, ox=ox, oy=oy, mx=mx, my=my, weight=weight):
+                px = (cols[i0:i1, None] + 0.5 + ox) / w
+                py = (rows[i0:i1, None] + 0.5 + oy) / h
+                xy, ok = _source_xy(self.src, self.in_size, self.dst, self.out_size, np.stack([px, py], -1))
+                xy = self._keep_in_face(xy, 0)
+                mx[i0:i1] = xy[..., 0]
+                my[i0:i1] = xy[..., 1]
+                weight[i0:i1] = ok
+
+            run_chunks(rows.size, max(1, CHUNK_PIXELS // (n * n)), pixels)
             cnt = weight.sum(axis=1)
             cov[rows, cols] = cnt / (n * n)
-            self.plan.append((rows, cols, xy[..., 0].astype(np.float32), xy[..., 1].astype(np.float32), weight, cnt))
+            self.plan.append((rows, cols, mx, my, weight, cnt))
         self.coverage = cov
         self.valid = cov > 0
 
@@ -159,21 +215,32 @@ class Resampler:
         if self.filter != "aa":
             interp = {"nearest": cv2.INTER_NEAREST, "bilinear": cv2.INTER_LINEAR, "bicubic": cv2.INTER_CUBIC}[self.filter]
             mx, my = self.maps[0]
-            out = _remap(img, mx, my, interp, border)
-            out = np.where(self.valid[..., None], out, 0.0).astype(np.float32)
+            out = _remap(img, mx, my, interp, border)  # a fresh float32 array: masked in place
+            np.copyto(out, np.float32(0), where=~self.valid[..., None])
         else:
             out = np.zeros((h, w, img.shape[2]), dtype=np.float32)
+            flat = out.reshape(h * w, img.shape[2])
             for rows, cols, mx, my, weight, cnt in self.plan:
-                s = _remap(img, mx, my, cv2.INTER_LINEAR, border)  # (N, n*n, C)
-                acc = np.einsum("ijc,ij->ic", s, weight)
-                out[rows, cols] = acc / np.maximum(cnt, 1.0)[:, None]
+                idx = rows * w + cols
+                # blocks of pixels: the samples of one block stay in the CPU caches between the remap,
+                # the weighted sum and the scatter (one remap of every sample would go through memory)
+                step = _REMAP_ROWS
+                for i0 in range(0, mx.shape[0], step):
+                    i1 = min(mx.shape[0], i0 + step)
+                    s = _remap(img, mx[i0:i1], my[i0:i1], cv2.INTER_LINEAR, border)  # (B, n*n, C)
+                    acc = np.einsum("ijc,ij->ic", s, weight[i0:i1])
+                    flat[idx[i0:i1]] = acc / np.maximum(cnt[i0:i1], 1.0)[:, None]
         return out[..., 0] if squeeze else out
+
+
+#: cv2.remap wants fewer than SHRT_MAX rows and columns
+_REMAP_ROWS = 32000
 
 
 def _remap(img, mx, my, interp, border):
     import cv2
 
-    limit = 32000  # cv2.remap wants fewer than SHRT_MAX rows and columns
+    limit = _REMAP_ROWS
     if mx.shape[0] > limit:
         return np.concatenate([_remap(img, mx[i:i + limit], my[i:i + limit], interp, border)
                                for i in range(0, mx.shape[0], limit)], axis=0)
@@ -185,7 +252,7 @@ def _remap(img, mx, my, interp, border):
         if r.ndim == mx.ndim:
             r = r[..., None]
         res.append(r)
-    return np.concatenate(res, axis=-1)
+    return res[0] if len(res) == 1 else np.concatenate(res, axis=-1)
 
 
 def convert_image(image, from_model, to_model, size, filter="bilinear"):  # noqa: A002

@@ -7,12 +7,13 @@ import numpy as np
 from toolkit.projection.base import _size, pixel_centres
 from toolkit.projection.spec import parse_model
 
-__all__ = ["perspective_map", "write_map", "read_map", "CHUNK_PIXELS"]
+__all__ = ["perspective_map", "write_map", "read_map", "run_chunks", "thread_count", "CHUNK_PIXELS",
+           "THREADS"]
 
 #: pixels per chunk: small enough that the temporaries of one chunk stay in the CPU caches (a third
 #: less time than 1M-pixel chunks at 4096x4096), large enough that the Python overhead is small
 CHUNK_PIXELS = 1 << 16
-#: worker threads of :func:`perspective_map` (None: one per CPU core); numpy releases the GIL in its loops
+#: worker threads of :func:`run_chunks` (perspective maps, conversion plans); None: one per CPU core
 THREADS = None
 
 
@@ -47,32 +48,43 @@ def perspective_map(model_or_spec, size, *, dtype=np.float64, threads=None):
     dirs = np.empty((h, w, 3), dtype=dtype)
     valid = np.empty((h, w), dtype=bool)
     rows = max(1, CHUNK_PIXELS // w)
-    starts = range(0, h, rows)
 
-    def chunk(r0):
-        r1 = min(h, r0 + rows)
+    def chunk(r0, r1):
         d, ok = model.unproject(pixel_centres((w, h), (r0, r1)), (w, h))
         dirs[r0:r1] = d
         valid[r0:r1] = ok
 
-    n = _thread_count(threads, len(starts))
-    if n == 1:
-        for r0 in starts:
-            chunk(r0)
-    else:
-        from concurrent.futures import ThreadPoolExecutor
-
-        with ThreadPoolExecutor(max_workers=n) as pool:
-            for fut in [pool.submit(chunk, r0) for r0 in starts]:
-                fut.result()  # re-raises a chunk's exception
+    run_chunks(h, rows, chunk, threads)
     return dirs, valid
 
 
-def _thread_count(threads, chunks: int) -> int:
+def run_chunks(count: int, step: int, fn, threads=None) -> None:
+    """Call ``fn(i0, i1)`` for ``[i0, i1)`` covering ``range(count)`` in steps of ``step``, on threads.
+
+    ``threads`` (default :data:`THREADS`, else one per CPU core) workers run the chunks; numpy releases
+    the GIL in its loops, so chunks of element-wise work run in parallel. ``fn`` writes its own slice
+    of preallocated outputs; the first exception of a chunk is re-raised.
+    """
+    step = max(1, int(step))
+    starts = range(0, count, step)
+    n = min(thread_count(threads), len(starts))
+    if n == 1:
+        for i0 in starts:
+            fn(i0, min(count, i0 + step))
+        return
+    from concurrent.futures import ThreadPoolExecutor
+
+    with ThreadPoolExecutor(max_workers=n) as pool:
+        for fut in [pool.submit(fn, i0, min(count, i0 + step)) for i0 in starts]:
+            fut.result()
+
+
+def thread_count(threads=None) -> int:
+    """Worker threads :func:`run_chunks` uses: ``threads``, else :data:`THREADS`, else the CPU cores."""
     import os
 
     n = threads if threads is not None else (THREADS if THREADS is not None else (os.cpu_count() or 1))
-    return max(1, min(int(n), chunks))
+    return max(1, int(n))
 
 
 def write_map(path, dirs, valid, spec: str = "") -> None:

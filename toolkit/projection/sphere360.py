@@ -8,15 +8,16 @@ from __future__ import annotations
 import numpy as np
 
 from toolkit.errors import InputError
-from toolkit.projection.base import PerspectiveModel, _inside, _size, as_points, finite_rows, normalize
+from toolkit.projection.base import (
+    PerspectiveModel, _inside, _size, as_points, finite_rows, mask_rows, normalize,
+)
 
 __all__ = ["CurvedPanorama", "Equirectangular", "CubeMap", "CUBE_FACES"]
 
 
 def _prep_dirs(dirs):
     v = as_points(dirs, 3, "dirs")
-    finite = finite_rows(v)
-    return normalize(np.where(finite[..., None], v, 0.0))
+    return normalize(mask_rows(v, finite_rows(v)))
 
 
 class CurvedPanorama(PerspectiveModel):
