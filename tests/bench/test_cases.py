@@ -116,3 +116,26 @@ def test_projection_sections_at_toy_size(gl_ctx, monkeypatch, tmp_path):
     assert set(by) == {"nearest", "bilinear", "bicubic", "aa"}
     # the anti-aliased filter is closer to the supersampled reference than nearest
     assert by["aa"]["PSNR vs 4x4-supersampled (dB)"] > by["nearest"]["PSNR vs 4x4-supersampled (dB)"]
+
+
+def test_angle_error_matches_the_direct_formula(rng):
+    from toolkit.bench import cases_projection as cp
+
+    a = rng.normal(size=(37, 29, 3))
+    a /= np.linalg.norm(a, axis=-1, keepdims=True)
+    b = (a + 1e-4 * rng.normal(size=a.shape)).astype(np.float32)
+    valid = rng.random((37, 29)) > 0.3
+    b[~valid] = 0  # invalid pixels never count
+    ref = np.arctan2(np.linalg.norm(np.cross(a, b), axis=-1), np.sum(a * b, axis=-1))[valid].max()
+    assert cp._angle_error(a, b, valid) == pytest.approx(ref, rel=1e-12)
+    assert cp._angle_error(a, b, np.zeros_like(valid)) == 0.0
+
+
+def test_convert_section_reuses_the_bilinear_reference_plan(gl_ctx, tmp_path):
+    from toolkit.bench import cases_projection as cp
+
+    cfg = BenchConfig(quick=True, repeat=5, warmup=0, repo=tmp_path)
+    conv = cp.convert_filters(gl_ctx, cfg, src_size=(128, 64), size=(64, 64), acc_size=(16, 16))
+    by = {r["filter"]: r for r in conv["rows"]}
+    assert all(r["runs"] == 5 for r in conv["rows"])
+    assert by["bilinear"]["setup ms (once)"] > 0 and "warm-up" in conv["intro"]
