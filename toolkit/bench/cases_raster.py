@@ -153,19 +153,20 @@ def _sphere_settings(quick: bool):
     for pstep front to back, and 2x2 supersampling (the accuracy end)."""
     steps = ("bstep", "pstep", "gpstep")
     if quick:
-        return [(s, "depth", 8, 1) for s in steps] + [("pstep", "front-to-back", 8, 1), ("pstep", "front-to-back", 8, 2)]
+        return [("bstep", "depth", 8, 1), ("pstep", "depth", 8, 1), ("pstep", "front-to-back", 8, 1),
+                ("pstep", "front-to-back", 8, 2)]
     return ([(s, h, 8, 1) for s in steps for h in ("depth", "front-to-back")]
             + [("pstep", "front-to-back", 16, 1), ("pstep", "front-to-back", 8, 2)])
 
 
 def _cube_settings(quick: bool):
     if quick:
-        return [(512, 0), (512, 4), (1024, 0)]
+        return [(512, 0), (1024, 0)]
     return [(f, ms) for f in (512, 1024, 2048) for ms in (0, 4)]
 
 
 SPP_GRIDS = (1, 2, 4)  # 1, 4, 16 samples per pixel
-QUICK_SPP_GRIDS = (1, 2)
+QUICK_SPP_GRIDS = (1,)
 
 
 class Methods:
@@ -337,15 +338,24 @@ def scaling(ctx, cfg) -> dict:
     series_r = {label: ([], []) for _, label, _ in methods}
     sc = bench_scene(BENCH_TRIANGLES)
     for size in sizes:
-        wl_s = fisheye_workload(size)
-        m = Methods(ctx, wl_s, sc, True)
+        same = tuple(size) == tuple(TIMING_SIZE) and sc.n_triangles in series_t[methods[0][1]][0]
+        wl_s = None if same else fisheye_workload(size)
+        m = None if same else Methods(ctx, wl_s, sc, True)
         for family, label, args in methods:
-            t = time_it(lambda: _call(m, family, args), repeat=cfg.repeat, warmup=1, budget_s=60)
-            rows.append({"axis": "resolution", "value": size[0] * size[1], "size": f"{size[0]}x{size[1]}",
-                         "method": label, "median_ms": t.median_ms, "min–max": f"{t.min_ms:.0f}–{t.max_ms:.0f}"})
+            if same:  # the triangle series' row at this size and count: the same measurement
+                row = next(r for r in rows if r["axis"] == "triangles" and r["value"] == sc.n_triangles
+                           and r["method"] == label)
+                rows.append(dict(row, axis="resolution", value=size[0] * size[1]))
+                median = row["median_ms"]
+            else:
+                t = time_it(lambda: _call(m, family, args), repeat=cfg.repeat, warmup=1, budget_s=60)
+                rows.append({"axis": "resolution", "value": size[0] * size[1], "size": f"{size[0]}x{size[1]}",
+                             "method": label, "median_ms": t.median_ms, "min–max": f"{t.min_ms:.0f}–{t.max_ms:.0f}"})
+                median = t.median_ms
             series_r[label][0].append(size[0] * size[1])
-            series_r[label][1].append(t.median_ms)
-        m.release()
+            series_r[label][1].append(median)
+        if m is not None:
+            m.release()
     p1 = cfg.plots_dir / "scaling_triangles.png"
     p2 = cfg.plots_dir / "scaling_resolution.png"
     plot_scaling(p1, f"time vs triangles (fisheye {TIMING_SIZE[0]}x{TIMING_SIZE[1]})", series_t, "triangles")
@@ -358,6 +368,8 @@ def scaling(ctx, cfg) -> dict:
             notes.append(f"{label}: time(100k) / time(1k) = {ys[i100] / ys[i1]:.1f}" + (" (target <= 15)" if label.startswith("sphere") else ""))
     rel = [str(p.relative_to(cfg.repo / "docs")) if p.is_relative_to(cfg.repo / "docs") else str(p) for p in (p1, p2)]
     return {"id": "scaling", "title": "Scaling: time vs triangles and vs resolution",
-            "intro": "Fisheye 180° map; the scene is the benchmark's icosphere field; times include readback.",
+            "intro": "Fisheye 180° map; the scene is the benchmark's icosphere field; times include readback. The "
+                     f"{TIMING_SIZE[0]}x{TIMING_SIZE[1]} row of the resolution series is the triangle series' "
+                     "measurement at the same count (not measured twice).",
             "columns": ["axis", "value", "size", "method", "median_ms", "min–max"], "rows": rows,
             "plots": rel, "notes": notes}
