@@ -139,3 +139,20 @@ def test_convert_section_reuses_the_bilinear_reference_plan(gl_ctx, tmp_path):
     by = {r["filter"]: r for r in conv["rows"]}
     assert all(r["runs"] == 5 for r in conv["rows"])
     assert by["bilinear"]["setup ms (once)"] > 0 and "warm-up" in conv["intro"]
+
+
+def test_scaling_section_at_toy_size_shares_the_common_point(gl_ctx, tmp_path, monkeypatch):
+    monkeypatch.setattr(cases_raster, "TIMING_SIZE", (64, 36))
+    monkeypatch.setattr(cases_raster, "BENCH_TRIANGLES", 300)
+    monkeypatch.setattr(cases_raster, "TRIANGLE_COUNTS", (100, 300, 1000))
+    monkeypatch.setattr(cases_raster, "RESOLUTIONS", ((32, 18), (64, 36)))
+    cfg = BenchConfig(quick=False, repeat=5, warmup=0, repo=tmp_path, plots_dir=tmp_path / "docs" / "img")
+    sec = cases_raster.scaling(gl_ctx, cfg)
+    tri = [r for r in sec["rows"] if r["axis"] == "triangles"]
+    res = [r for r in sec["rows"] if r["axis"] == "resolution"]
+    assert len(tri) == 3 * 3 and len(res) == 2 * 3
+    assert all(r["median_ms"] > 0 for r in sec["rows"])
+    n300 = {r["method"]: r["median_ms"] for r in tri if abs(r["value"] - 300) < 30}
+    at_timing = {r["method"]: r["median_ms"] for r in res if r["size"] == "64x36"}
+    assert at_timing == n300  # the same measurement, not a second one
+    assert len(sec["plots"]) == 2 and all((tmp_path / "docs" / p).is_file() for p in sec["plots"])
