@@ -62,3 +62,22 @@ def test_mask_rows_returns_the_input_when_all_valid():
     a = np.arange(6.0).reshape(3, 2)
     assert mask_rows(a, np.ones(3, bool)) is a
     assert mask_rows(a, np.array([True, False, True])).tolist() == [[0, 1], [0, 0], [4, 5]]
+
+
+def test_small_pages_is_scoped_and_respects_the_users_setting(monkeypatch):
+    from toolkit.projection.base import small_pages
+
+    setter = np._core.multiarray._set_madvise_hugepage
+    monkeypatch.delenv("NUMPY_MADVISE_HUGEPAGE", raising=False)
+    before = setter(True)
+    try:
+        with small_pages():
+            with small_pages():
+                assert setter(False) is False  # off inside (nested too)
+            assert setter(False) is False
+        assert setter(True) is True  # back on after the block
+        monkeypatch.setenv("NUMPY_MADVISE_HUGEPAGE", "1")
+        with small_pages():
+            assert setter(True) is True  # the user's explicit choice is left alone
+    finally:
+        setter(before)

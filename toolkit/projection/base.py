@@ -22,7 +22,7 @@ import numpy as np
 from toolkit.errors import InputError
 
 __all__ = ["AOV_TYPES", "PerspectiveModel", "ViewModel", "aov_scale", "finite_rows", "mask_rows", "normalize",
-           "pixel_centres"]
+           "pixel_centres", "small_pages"]
 
 AOV_TYPES = ("horizontal", "vertical", "diagonal", "horizontal4x3")
 
@@ -67,6 +67,33 @@ def pixel_centres(size, rows=None) -> np.ndarray:
     s = (np.arange(w) + 0.5) / w
     t = (np.arange(r0, r1) + 0.5) / h
     return np.stack(np.meshgrid(s, t), axis=-1)
+
+
+class small_pages:  # noqa: N801  (used like a function: ``with small_pages(): ...``)
+    """Context: numpy does not ask for transparent huge pages for the arrays allocated inside.
+
+    numpy madvises every array of 4 MB or more for 2 MB pages. Big maps and resampling plans allocate
+    hundreds of MB of fresh arrays per call; on the 2-core VM of the benchmark a huge-page fault is
+    slow and serializes the worker threads (seconds of system time per 4096x4096 map, against 0.3 s
+    with 4 KB pages). Scoped: the previous setting comes back on exit. A user's explicit
+    ``NUMPY_MADVISE_HUGEPAGE`` environment variable wins (then nothing is changed).
+    """
+
+    def __enter__(self):
+        import os
+
+        self._prev = None
+        setter = getattr(getattr(np, "_core", None), "multiarray", None)
+        setter = getattr(setter, "_set_madvise_hugepage", None)
+        if setter is not None and "NUMPY_MADVISE_HUGEPAGE" not in os.environ:
+            self._setter = setter
+            self._prev = setter(False)
+        return self
+
+    def __exit__(self, *exc):
+        if self._prev is not None:
+            self._setter(self._prev)
+        return False
 
 
 def finite_rows(a: np.ndarray) -> np.ndarray:

@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 
 from toolkit.errors import InputError
-from toolkit.projection.base import _norm, _size, mask_rows, pixel_centres
+from toolkit.projection.base import _norm, _size, mask_rows, pixel_centres, small_pages
 from toolkit.projection.maps import CHUNK_PIXELS, run_chunks
 from toolkit.projection.spec import parse_model
 
@@ -52,6 +52,11 @@ def source_coordinates(from_model, in_size, to_model, out_size, st_out=None, *, 
     """
     src, dst = parse_model(from_model), parse_model(to_model)
     in_size, out_size = _size(in_size), _size(out_size)
+    with small_pages():
+        return _source_coordinates(src, in_size, dst, out_size, st_out, threads)
+
+
+def _source_coordinates(src, in_size, dst, out_size, st_out, threads):
     if st_out is None:
         w, h = out_size
         xy = np.empty((h, w, 2))
@@ -102,6 +107,11 @@ class Resampler:
         self.in_size, self.out_size = _size(in_size), _size(out_size)
         self.filter = filter
         self.wrap = _wraps(self.src)
+        with small_pages():
+            self._plan()
+
+    def _plan(self):
+        filter = self.filter  # noqa: A001
         xy, ok = source_coordinates(self.src, self.in_size, self.dst, self.out_size)
         xy = self._keep_in_face(xy, 1 if filter == "bicubic" else 0)
         self.valid = ok
@@ -201,6 +211,10 @@ class Resampler:
 
         Returns ``(H_out, W_out[, C])`` float32.
         """
+        with small_pages():
+            return self._apply(image)
+
+    def _apply(self, image):
         import cv2
 
         img = np.asarray(image, dtype=np.float32)

@@ -3,14 +3,21 @@
 The GL context is passed in (``toolkit.gl.create_context``). Each model packs its parameters into
 16 floats (``vec4 u_p[4]``) read by its ``vstk_<name>_unproject`` GLSL function; the layout of every
 model is written next to its GLSL function. Maps are computed in row chunks, so 4096x4096 needs no
-more than ``CHUNK_PIXELS * 16`` bytes of GPU buffer at a time.
+more than ``CHUNK_PIXELS * 13`` bytes of GPU buffer at a time (xyz float32 + one validity byte).
+
+Big maps (:data:`SPECIALIZE_PIXELS`) run a program compiled for the model and its 16 parameters as
+constants: the compiler then drops the other models and the branches the parameters decide, which
+matters on llvmpipe (it executes every branch of a uniform switch under a mask): 4096x4096 in about
+0.3-0.6 s instead of 2.5-3 s of dispatch there. The parameters are written as exact float32 bit
+patterns (``uintBitsToFloat``): the constants are the uniforms' values (the compiler may still fold
+and reorder float32 arithmetic; the parity tests check both paths against numpy).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from toolkit.projection.base import _size, aov_scale
+from toolkit.projection.base import _size, aov_scale, small_pages
 from toolkit.projection.spec import parse_model
 
 __all__ = ["gl_perspective_map", "gl_project", "gl_params", "MODEL_IDS", "CHUNK_PIXELS"]
@@ -20,7 +27,7 @@ MODEL_IDS = {"universal": 1, "rectilinear": 1, "stereographic": 1, "fisheye": 1,
              "spherelens": 8, "ellipsoid": 9, "oblique": 10, "offaxis": 11,
              "pinhole_camera": 12, "fisheye_camera": 14}  # pinhole_camera with a seed distortion: 13
 
-#: pixels per dispatch (16 bytes each in the SSBO)
+#: pixels per dispatch (12 bytes of direction + 1 validity byte each in the SSBOs)
 CHUNK_PIXELS = 1 << 22
 _LOCAL = (16, 8)
 
@@ -209,8 +216,9 @@ def gl_perspective_map(ctx, model_or_spec, size):
     prog["u_size"].value = (w, h)
     quads = (w + 3) // 4
     rows = max(1, min(h, CHUNK_PIXELS // w))
-    dirs = np.empty((h, w, 3), dtype=np.float32)
-    vbytes = np.empty((h, 4 * quads), dtype=np.uint8)
+    with small_pages():  # the arrays are filled once, by the downloads
+        dirs = np.empty((h, w, 3), dtype=np.float32)
+        vbytes = np.empty((h, 4 * quads), dtype=np.uint8)
     dview = memoryview(dirs.reshape(-1)).cast("B")
     vview = memoryview(vbytes.reshape(-1))
     dbuf = ctx.buffer(reserve=rows * w * 12)

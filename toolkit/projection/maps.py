@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from toolkit.projection.base import _size, pixel_centres
+from toolkit.projection.base import _size, pixel_centres, small_pages
 from toolkit.projection.spec import parse_model
 
 __all__ = ["perspective_map", "write_map", "read_map", "run_chunks", "thread_count", "CHUNK_PIXELS",
@@ -45,16 +45,17 @@ def perspective_map(model_or_spec, size, *, dtype=np.float64, threads=None):
     """
     model = parse_model(model_or_spec)
     w, h = _size(size)
-    dirs = np.empty((h, w, 3), dtype=dtype)
-    valid = np.empty((h, w), dtype=bool)
-    rows = max(1, CHUNK_PIXELS // w)
+    with small_pages():
+        dirs = np.empty((h, w, 3), dtype=dtype)
+        valid = np.empty((h, w), dtype=bool)
+        rows = max(1, CHUNK_PIXELS // w)
 
-    def chunk(r0, r1):
-        d, ok = model.unproject(pixel_centres((w, h), (r0, r1)), (w, h))
-        dirs[r0:r1] = d
-        valid[r0:r1] = ok
+        def chunk(r0, r1):
+            d, ok = model.unproject(pixel_centres((w, h), (r0, r1)), (w, h))
+            dirs[r0:r1] = d
+            valid[r0:r1] = ok
 
-    run_chunks(h, rows, chunk, threads)
+        run_chunks(h, rows, chunk, threads)
     return dirs, valid
 
 
