@@ -66,6 +66,7 @@ def test_live_section_at_toy_size_states_the_verdict(gl_ctx, tmp_path, monkeypat
     stages = [r["stage"] for r in live_sec["rows"]]
     for needle in ("floor: fragment pass writing", "floor: fragment pass copying", "viewer map update (GL fragment",
                    "viewer map + brightness, full recompute", "blend weights", "rasterizer build per render",
+                   "instead of the build: GL viewer map update + Rasterizer.set_map_texture",
                    "rasterize demo content", "compensation", "output: 8-bit PNG", "output: float EXR"):
         assert any(s.startswith(needle) for s in stages), needle
     assert all(r["runs"] >= 5 for r in live_sec["rows"])

@@ -3,8 +3,9 @@
 Live path, per viewer move and frame: viewer map update (numpy reference vs the GL map-only pass,
 and the full map + brightness pass), beside the floors of a full-screen pass on this renderer measured
 in the same run; brightness and blend (once per bake), rasterization into the projector map (and the
-rasterizer build a render does per projector), compensation, output. Bake: per projector, onto the
-analytic surfaces and onto a ~100k-triangle mesh of the same dome, through the mirror.
+rasterizer build a render does per projector, beside a kept rasterizer fed the GPU map), compensation,
+output. Bake: per projector, onto the analytic surfaces and onto a ~100k-triangle mesh of the same
+dome, through the mirror.
 """
 
 from __future__ import annotations
@@ -223,7 +224,7 @@ def live_path(ctx, cfg) -> list[dict]:
             sv = scaled_venue(v, scale)
             sb = bake_projector(sv, sv.projectors[0], scene=build_trace_scene(sv))
         else:
-            sb = bake
+            sv, sb = v, bake
         dirs, ok = viewer_map(sb.world_position, sb.hit, eye, normals=sb.surface_normal)
         bm, _ = brightness_mask(sb.path_length, sb.hit, cos_incidence=sb.cos_incidence)
         size = f"{sb.hit.shape[1]}x{sb.hit.shape[0]}"
@@ -240,6 +241,19 @@ def live_path(ctx, cfg) -> list[dict]:
                                    "VenueRenderer.render builds one per projector)", "size": size,
                           "median ms": t_rb.median_ms, "min–max": f"{t_rb.min_ms:.0f}–{t_rb.max_ms:.0f}",
                           "runs": len(t_rb.runs_ms)})
+        # the GPU alternative: one kept rasterizer fed the GPU viewer map (no rebuild, no CPU round trip)
+        from toolkit.maps.gl_pass import ViewerMapPass
+
+        moves = iter(range(10 ** 9))
+        with ViewerMapPass.from_bake(ctx, sb, sv) as vp, Rasterizer(ctx, dirs, ok) as kept:
+            def move():
+                vp.update(eye + np.array([0.01 * (next(moves) % 64), 0.0, 0.0]))
+                kept.set_map_texture(vp.map_texture)
+
+            t_k = time_it(move, repeat=cfg.repeat, warmup=1, sync=ctx.finish)
+        rows_live.append({"stage": "instead of the build: GL viewer map update + Rasterizer.set_map_texture "
+                                   "(kept rasterizer, GPU only)", "size": size, "median ms": t_k.median_ms,
+                          "min–max": f"{t_k.min_ms:.0f}–{t_k.max_ms:.0f}", "runs": len(t_k.runs_ms)})
         t_c = time_it(lambda: compensate(frame.color, ok, bm, None, 2.2), repeat=cfg.repeat, warmup=1)
         rows_live.append({"stage": "compensation (brightness x blend, gamma; numpy)", "size": size,
                           "median ms": t_c.median_ms, "min–max": f"{t_c.min_ms:.1f}–{t_c.max_ms:.1f}",
