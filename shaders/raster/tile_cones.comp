@@ -9,7 +9,12 @@
 // One workgroup of 64 invocations per tile, each taking every 64th pixel, reduced in shared memory:
 // llvmpipe stops a shader invocation after 65535 loop iterations in all (its loop limiter counts every
 // loop of the invocation), so one invocation must never walk a 128 x 128 or larger tile alone.
+// SERIAL (tiles of up to SERIAL_CONE_PX = 128 pixels a side, gl_raster.py): one invocation per tile
+// instead, cheaper for small tiles (llvmpipe's workgroup barriers are costly).
 #include "projection/common.glsl"
+#ifndef SERIAL
+#define SERIAL 0
+#endif
 #define NT 64
 layout(local_size_x = NT) in;
 layout(std430, binding = 0) readonly buffer MapBuf { vec4 map_px[]; };
@@ -20,8 +25,10 @@ uniform ivec2 size;     // map (W, H)
 uniform int tile;       // tile size in pixels
 uniform ivec2 ntiles;   // (tx, ty)
 uniform vec2 margins;   // (miter margin, plain margin) in pixels
+#if !SERIAL
 shared vec4 red_s[NT];  // (sum of directions, count)
 shared float red_p[NT]; // max squared pixel angle, then max angle
+#endif
 
 void write_cone(int t, vec3 axis, float ang, float pmax, bool empty, bool spread, float margin, bool miter) {
     float g = empty ? -1.0 : (spread ? 3.14159265358979 : ang + margin * pmax);
@@ -32,6 +39,43 @@ void write_cone(int t, vec3 axis, float ang, float pmax, bool empty, bool spread
     else { cones_plain[2 * t] = a; cones_plain[2 * t + 1] = b; }
 }
 
+#if SERIAL
+// small tiles: one invocation per tile walks its pixels (2 x tile^2 iterations, far below the limit)
+void main() {
+    int t = int(gl_GlobalInvocationID.x);
+    if (t >= ntiles.x * ntiles.y) return;
+    int ty = t / ntiles.x, tx = t - ty * ntiles.x;
+    int x0 = tx * tile, y0 = ty * tile;
+    int x1 = min(x0 + tile, size.x), y1 = min(y0 + tile, size.y);
+    vec3 s = vec3(0.0);
+    float cnt = 0.0, pmax2 = 0.0;
+    for (int y = y0; y < y1; ++y) {
+        for (int x = x0; x < x1; ++x) {
+            int i = y * size.x + x;
+            vec4 m = map_px[i];
+            if (m.w > 0.5) {
+                s += m.xyz;
+                cnt += 1.0;
+                vec3 dx = deriv[2 * i].xyz, dy = deriv[2 * i + 1].xyz;
+                pmax2 = max(pmax2, max(dot(dx, dx), dot(dy, dy)));
+            }
+        }
+    }
+    float ls = length(s);
+    vec3 axis = ls > 0.0 ? s / ls : vec3(0.0);
+    float ang = 0.0;
+    for (int y = y0; y < y1; ++y) {
+        for (int x = x0; x < x1; ++x) {
+            vec4 m = map_px[y * size.x + x];
+            if (m.w > 0.5) ang = max(ang, vstk_atan2(length(cross(axis, m.xyz)), dot(axis, m.xyz)));
+        }
+    }
+    bool spread = ls <= 1e-6 * max(cnt, 1.0);
+    float pmax = sqrt(pmax2);
+    write_cone(t, axis, ang + 1e-5, pmax, cnt == 0.0, spread, margins.x, true);
+    write_cone(t, axis, ang + 1e-5, pmax, cnt == 0.0, spread, margins.y, false);
+}
+#else
 void main() {
     int t = int(gl_WorkGroupID.x);
     int lid = int(gl_LocalInvocationID.x);
@@ -84,3 +128,4 @@ void main() {
     write_cone(t, axis, ang, pmax, empty, spread, margins.x, true);
     write_cone(t, axis, ang, pmax, empty, spread, margins.y, false);
 }
+#endif

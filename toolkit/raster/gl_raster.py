@@ -42,6 +42,7 @@ PRIM_NQ = 16
 #: llvmpipe ends a shader invocation's loops after 65535 iterations in all (its loop limiter); every
 #: list one invocation walks must be shorter (GPUs have no such limit)
 LOOP_LIMIT = 65_000
+SERIAL_CONE_PX = 128  # tile cones up to this size: one invocation per tile (2 x 128^2 iterations < the limit)
 STEP_CODES = {"bstep": 0, "pstep": 1, "gpstep": 2}
 HSR_CODES = {"depth": 0, "front-to-back": 1, "sum": 2}
 RAMP_CODES = {"grad": 0, "fwidth": 1}
@@ -160,7 +161,10 @@ class Rasterizer:
         self._programs: dict = {}
         self._bufs: dict = {}
         self._prep = load_shader(ctx, "raster/map_prep.comp", {"DELTA_KIND": 0 if delta_kind == "eq3a" else 1})
-        self._cones = load_shader(ctx, "raster/tile_cones.comp")
+        # tile cones: one invocation per tile up to 128 px (2 x 16384 loop iterations), a workgroup per tile
+        # above (llvmpipe's 65535-iteration limit and its costly barriers on many small workgroups)
+        self._cones = load_shader(ctx, "raster/tile_cones.comp", {"SERIAL": 0})
+        self._cones_serial = load_shader(ctx, "raster/tile_cones.comp", {"SERIAL": 1})
         self.map_buf = ctx.buffer(reserve=self.H * self.W * 16)
         self.deriv_buf = ctx.buffer(reserve=self.H * self.W * 32)
         # binning levels: fine tiles of `tile` px, then `coarse` times larger until >= 128 px; the
@@ -239,15 +243,16 @@ class Rasterizer:
         self._prep["size"] = (self.W, self.H)
         self._prep.run(-(-self.W // 16), -(-self.H // 16))
         ctx.memory_barrier()
-        cones = self._cones
-        _set(cones, "size", (self.W, self.H))
-        _set(cones, "margins", (float(MARGIN_MITER_PX), float(MARGIN_PX)))
         for lv in self.levels:
+            serial = lv["px"] <= SERIAL_CONE_PX
+            cones = self._cones_serial if serial else self._cones
+            _set(cones, "size", (self.W, self.H))
+            _set(cones, "margins", (float(MARGIN_MITER_PX), float(MARGIN_PX)))
             lv[("buf", True)].bind_to_storage_buffer(2)
             lv[("buf", False)].bind_to_storage_buffer(3)
             _set(cones, "tile", lv["px"])
             _set(cones, "ntiles", (lv["nx"], lv["ny"]))
-            cones.run(lv["n"])  # one workgroup per tile
+            cones.run(-(-lv["n"] // 64) if serial else lv["n"])
         ctx.memory_barrier()
         for lv in self.levels:  # CPU copies are stale now
             lv.pop(("cones", True), None)
@@ -427,6 +432,7 @@ class Rasterizer:
             b.release()
         self._prep.release()
         self._cones.release()
+        self._cones_serial.release()
         for p in self._programs.values():
             p.release()
         self._bufs.clear()
