@@ -65,11 +65,15 @@ def test_live_section_at_toy_size_states_the_verdict(gl_ctx, tmp_path, monkeypat
     assert all(r["runs"] >= 5 and r["through mirror"] for r in bake_sec["rows"])
     stages = [r["stage"] for r in live_sec["rows"]]
     for needle in ("floor: fragment pass writing", "floor: fragment pass copying", "viewer map update (GL fragment",
-                   "viewer map + brightness, full recompute", "blend weights", "rasterizer build per render",
-                   "instead of the build: GL viewer map update + Rasterizer.set_map_texture",
-                   "rasterize demo content", "compensation", "output: 8-bit PNG", "output: float EXR"):
+                   "viewer map + brightness, full recompute", "blend weights", "rasterizer build (",
+                   "viewer move, CPU map: Rasterizer.set_map", "viewer move, GPU map: GL viewer map update + Rasterizer.set_map_texture",
+                   "rasterize demo content", "of which per-pixel Phong shading", "compensation", "output: 8-bit PNG",
+                   "output: float EXR"):
         assert any(s.startswith(needle) for s in stages), needle
     assert all(r["runs"] >= 5 for r in live_sec["rows"])
+    shading = next(r for r in live_sec["rows"] if r["stage"].startswith("of which per-pixel Phong shading"))
+    raster = next(r for r in live_sec["rows"] if r["stage"].startswith("rasterize demo content"))
+    assert 0 < shading["median ms"] < raster["median ms"]
     assert "Target for the per-viewer-move update (under 5 ms" in live_sec["intro"]
     assert ("NOT met" in live_sec["intro"]) == (min(r["median ms"] for r in live_sec["rows"]
                                                     if r["stage"].startswith("viewer map update (GL")) >= 5.0)

@@ -229,18 +229,31 @@ def live_path(ctx, cfg) -> list[dict]:
         bm, _ = brightness_mask(sb.path_length, sb.hit, cos_incidence=sb.cos_incidence)
         size = f"{sb.hit.shape[1]}x{sb.hit.shape[0]}"
         with Rasterizer(ctx, dirs, ok) as rast:
-            t_r = time_it(lambda: rast.render(scene, eye), repeat=cfg.repeat, warmup=1, budget_s=90)
+            shading = []
+
+            def render_once():
+                shading.append(rast.render(scene, eye).timings_ms["shading"])
+
+            t_r = time_it(render_once, repeat=cfg.repeat, warmup=1, budget_s=90)
             frame = rast.render(scene, eye)
+            t_sm = time_it(lambda: rast.set_map(dirs, ok), repeat=cfg.repeat, warmup=1, sync=ctx.finish)
+        sh = np.asarray(shading[1:])  # the measured runs (the first was the warm-up)
         rows_live.append({"stage": f"rasterize demo content ({scene.triangle_count} triangles + lines, particles), "
                                    "pstep, depth, with readback", "size": size,
                           "median ms": t_r.median_ms, "min–max": f"{t_r.min_ms:.0f}–{t_r.max_ms:.0f}",
                           "runs": len(t_r.runs_ms)})
-        # after the render's warm-up (shaders compiled): 5 builds, as VenueRenderer.render does per projector
+        rows_live.append({"stage": "of which per-pixel Phong shading (shade.comp, the demo's Phong materials)",
+                          "size": size, "median ms": float(np.median(sh)),
+                          "min–max": f"{sh.min():.1f}–{sh.max():.1f}", "runs": len(sh)})
+        # after the render's warm-up (shaders compiled): 5 builds, what a new map size costs
         t_rb = time_it(lambda: Rasterizer(ctx, dirs, ok).release(), repeat=cfg.repeat, warmup=0, sync=ctx.finish)
-        rows_live.append({"stage": "rasterizer build per render (map upload, derivatives, tile cones; "
-                                   "VenueRenderer.render builds one per projector)", "size": size,
-                          "median ms": t_rb.median_ms, "min–max": f"{t_rb.min_ms:.0f}–{t_rb.max_ms:.0f}",
-                          "runs": len(t_rb.runs_ms)})
+        rows_live.append({"stage": "rasterizer build (map upload, derivatives, tile cones; once per projector)",
+                          "size": size, "median ms": t_rb.median_ms,
+                          "min–max": f"{t_rb.min_ms:.0f}–{t_rb.max_ms:.0f}", "runs": len(t_rb.runs_ms)})
+        rows_live.append({"stage": "viewer move, CPU map: Rasterizer.set_map on the kept rasterizer (what "
+                                   "VenueRenderer.render does per projector)", "size": size,
+                          "median ms": t_sm.median_ms, "min–max": f"{t_sm.min_ms:.0f}–{t_sm.max_ms:.0f}",
+                          "runs": len(t_sm.runs_ms)})
         # the GPU alternative: one kept rasterizer fed the GPU viewer map (no rebuild, no CPU round trip)
         from toolkit.maps.gl_pass import ViewerMapPass
 
@@ -251,8 +264,8 @@ def live_path(ctx, cfg) -> list[dict]:
                 kept.set_map_texture(vp.map_texture)
 
             t_k = time_it(move, repeat=cfg.repeat, warmup=1, sync=ctx.finish)
-        rows_live.append({"stage": "instead of the build: GL viewer map update + Rasterizer.set_map_texture "
-                                   "(kept rasterizer, GPU only)", "size": size, "median ms": t_k.median_ms,
+        rows_live.append({"stage": "viewer move, GPU map: GL viewer map update + Rasterizer.set_map_texture "
+                                   "(kept rasterizer, no CPU round trip)", "size": size, "median ms": t_k.median_ms,
                           "min–max": f"{t_k.min_ms:.0f}–{t_k.max_ms:.0f}", "runs": len(t_k.runs_ms)})
         t_c = time_it(lambda: compensate(frame.color, ok, bm, None, 2.2), repeat=cfg.repeat, warmup=1)
         rows_live.append({"stage": "compensation (brightness x blend, gamma; numpy)", "size": size,

@@ -310,8 +310,8 @@ class Rasterizer:
         """Rasterize one frame of ``scene`` seen from ``eye (3,)`` (world metres).
 
         Returns a :class:`RasterResult` (float32 arrays; ``prims`` the frame's primitives) with
-        ``timings_ms`` = ``setup``, ``upload``, ``gpu`` (binning + raster + shading, finished) and
-        ``readback``. ``readback=False`` leaves the arrays empty (for timing the GPU work).
+        ``timings_ms`` = ``setup``, ``upload``, ``gpu`` (binning + raster + shading, finished), ``shading``
+        (the per-pixel lighting pass alone, 0 without Phong materials) and ``readback``. ``readback=False`` leaves the arrays empty (for timing the GPU work).
         """
         check_options(step, hsr, ramp)
         ctx = self.ctx
@@ -392,16 +392,21 @@ class Rasterizer:
         _set(rast, "first_particle", int(np.searchsorted(prims.kind, PARTICLE)) if hsr != "front-to-back" else 0)
         rast.run(self.tiles_x, self.tiles_y)
         ctx.memory_barrier()
+        shading_ms = 0.0
         if any(m.shading == "phong" for m in scene.materials):
             shp = self._program("shading/shade.comp", {k: defines[k] for k in ("HAS_TRI", "HAS_LINE", "HAS_PARTICLE", "NEED_TEX", "NEED_NORMAL", "NEED_BUMP")})
             _set(shp, "n_pixels", self.W * self.H)
             _set(shp, "n_lights", len(scene.lights))
             _set(shp, "ambient", tuple(float(a) for a in scene.ambient))
+            ctx.finish()  # the raster pass is done: the shading pass is timed on its own
+            ts = time.perf_counter()
             shp.run(-(-self.W * self.H // 256))
             ctx.memory_barrier()
+            ctx.finish()
+            shading_ms = 1e3 * (time.perf_counter() - ts)
         ctx.finish()
         t3 = time.perf_counter()
-        timings = {"setup": 1e3 * (t1 - t0), "upload": 1e3 * (t2 - t1), "gpu": 1e3 * (t3 - t2)}
+        timings = {"setup": 1e3 * (t1 - t0), "upload": 1e3 * (t2 - t1), "gpu": 1e3 * (t3 - t2), "shading": shading_ms}
         timings["setup_only"] = 1e3 * (tb - t0)
         timings["coarse_binning"] = 1e3 * (t1 - tb)
         if not readback:
