@@ -32,6 +32,7 @@ import numpy as np
 
 from toolkit.errors import InputError
 from toolkit.gl import load_shader
+from toolkit.projection.base import small_pages
 from toolkit.raster.binning import MARGIN_MITER_PX, MARGIN_PX, coarse_lists, prim_bins
 from toolkit.raster.primitives import FLAG_BUMP, FLAG_NORMAL, FLAG_TEXTURE, LINE, PARTICLE, TRI, build_primitives
 from toolkit.raster.reference import check_options
@@ -414,13 +415,16 @@ class Rasterizer:
             return RasterResult(np.zeros((0, 0, 3)), np.zeros((0, 0)), np.zeros((0, 0)), prims=prims,
                                 timings_ms=timings)
         # one download; colour, coverage and depth are views into it (no copies)
-        out = np.empty((self.H, self.W, 2, 4), np.float32)  # fresh per frame: results never alias
-        self.out_buf.read_into(out)
+        # fresh per frame (results never alias), with 4 KB pages: a fresh 66 MB array in 2 MB pages cost
+        # 90-1450 ms of page faults per 1920x1080 frame on the benchmark VM (see small_pages)
+        with small_pages():
+            out = np.empty((self.H, self.W, 2, 4), np.float32)
+            self.out_buf.read_into(out)
+            pid = out[..., 1, 1].astype(np.int64)
+            bary = np.empty((self.H, self.W, 3), np.float32)
         color = out[..., 0, :3]
         cov = out[..., 0, 3]
         depth = out[..., 1, 0]
-        pid = out[..., 1, 1].astype(np.int64)
-        bary = np.empty((self.H, self.W, 3), np.float32)
         bary[..., :2] = out[..., 1, 2:4]
         np.subtract(1.0, bary[..., 0] + bary[..., 1], out=bary[..., 2])
         bary[pid < 0] = 0.0
