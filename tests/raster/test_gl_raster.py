@@ -322,3 +322,16 @@ def test_long_tile_lists_are_binned_finer_on_the_cpu(gl_ctx, demo, small_map, mo
         monkeypatch.setattr(glr, "LOOP_LIMIT", 1)
         with pytest.raises(Exception, match="overlap one 8-px tile"):
             r.render(demo, EYE, "pstep", "depth")
+
+
+def test_a_non_finite_map_direction_is_an_invalid_pixel(gl_ctx, demo, small_map):
+    d, v = small_map
+    d = d.copy()
+    bad = (30, 40)
+    assert v[bad]
+    d[bad] = np.nan
+    with Rasterizer(gl_ctx, d, v, tile=8) as r:
+        assert not r.valid[bad] and r.valid.sum() == v.sum() - 1
+        res = r.render(demo, EYE, "pstep", "depth")
+    assert np.isfinite(res.color).all() and np.isfinite(res.coverage).all() and np.isfinite(res.depth).all()
+    assert res.coverage[bad] == 0 and res.prim_id[bad] == -1

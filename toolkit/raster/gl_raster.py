@@ -228,12 +228,12 @@ class Rasterizer:
 
     def _set_map_arrays(self, dirs, valid) -> dict:
         t0 = time.perf_counter()
-        ok = valid & np.isfinite(dirs).all(axis=-1)
+        ok = valid & np.isfinite(dirs).all(axis=-1)  # a non-finite direction is an invalid pixel
         dirs = np.where(ok[..., None], dirs, 0.0)
-        self.dirs, self.valid = dirs, valid
+        self.dirs, self.valid = dirs, ok
         mp = np.empty((self.H, self.W, 4), np.float32)
         mp[..., :3] = dirs
-        mp[..., 3] = valid
+        mp[..., 3] = ok
         self.map_buf.write(mp)
         return self._gpu_map_work(t0, time.perf_counter())
 
