@@ -298,10 +298,21 @@ def test_supersampled_map_blocks_are_subpixel_grids():
     hi_exact = rh.MapMaker(rh.fisheye_dirs, (32, 24), fov_deg=120.0).map()
     dh, vh = supersampled_map(d, v, 2)
     assert dh.shape == (24, 32, 3) and vh.shape == (24, 32)
-    both = vh & hi_exact[1]
+    from toolkit.raster.map_input import interpolate_dirs
+
+    g = (np.arange(2) + 0.5) / 2 - 0.5
+    X, Y = np.meshgrid((np.arange(16)[:, None] + g).ravel(), (np.arange(12)[:, None] + g).ravel())
+    inner = interpolate_dirs(d, v, X, Y)[1]  # sub-samples whose four bilinear neighbours are valid
+    both = vh & hi_exact[1] & inner
     ang = np.arccos(np.clip(np.sum(dh[both] * hi_exact[0][both], axis=-1), -1, 1))
-    assert ang.max() < 2e-3  # bilinear in a smooth map: close to the model's own sub-pixel directions
+    assert both.sum() > 300 and ang.max() < 2e-3  # bilinear in a smooth map: near the model's sub-pixel directions
+    rim = vh & ~inner  # the rim takes the pixel's own direction
+    assert rim.any()
+    np.testing.assert_array_equal(dh[rim], np.repeat(np.repeat(d, 2, 0), 2, 1)[rim])
     assert np.all(dh[~vh] == 0) and np.isfinite(dh).all()
+    # every valid pixel keeps its 2 x 2 samples (at the rim: the pixel's own direction)
+    np.testing.assert_array_equal(vh, np.repeat(np.repeat(v, 2, 0), 2, 1))
+    np.testing.assert_allclose(np.linalg.norm(dh[vh], axis=-1), 1.0, atol=1e-12)
     np.testing.assert_array_equal(supersampled_map(d, v, 1)[0], d)
 
 

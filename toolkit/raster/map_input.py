@@ -68,8 +68,9 @@ def supersampled_map(dirs: np.ndarray, valid: np.ndarray, n: int) -> tuple[np.nd
     """An ``(n H, n W)`` map whose ``n x n`` blocks are the sub-pixel grid of each pixel of ``(dirs, valid)``.
 
     Sub-sample ``(j, i)`` of pixel ``(y, x)`` sits at ``(x + (i + 0.5) / n - 0.5, y + (j + 0.5) / n - 0.5)``
-    (bilinear in the map, :func:`interpolate_dirs`); it is valid when its pixel is and its four
-    neighbours are. ``n = 1`` returns the map itself.
+    (bilinear in the map, :func:`interpolate_dirs`). Sub-samples of a valid pixel whose bilinear
+    neighbours are not all valid (the rim of the map) take the pixel's own direction, so every valid
+    pixel keeps its ``n x n`` samples. ``n = 1`` returns the map itself.
     """
     if n == 1:
         return dirs, valid
@@ -79,5 +80,7 @@ def supersampled_map(dirs: np.ndarray, valid: np.ndarray, n: int) -> tuple[np.nd
     xx = (np.arange(w)[:, None] + g[None, :]).reshape(-1)
     X, Y = np.meshgrid(xx, yy)
     d, ok = interpolate_dirs(dirs, valid, X, Y)
-    ok &= np.repeat(np.repeat(valid, n, axis=0), n, axis=1)
-    return np.where(ok[..., None], d, 0.0), ok
+    pix_ok = np.repeat(np.repeat(valid, n, axis=0), n, axis=1)
+    own = np.repeat(np.repeat(dirs, n, axis=0), n, axis=1)
+    d = np.where((ok & pix_ok)[..., None], d, np.where(pix_ok[..., None], own, 0.0))
+    return d, pix_ok
