@@ -116,101 +116,248 @@ def _empty(P: int) -> dict:
                 flags=np.zeros(P, np.int64), key=np.zeros(P), soft=np.full(P, SOFT_ALL, np.int64))
 
 
-def miter_cap(a_hat: np.ndarray, b_hat: np.ndarray, c_hat: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Smallest enclosing circle of three unit vectors [F (4)-(5)].
+# --- column math ------------------------------------------------------------------------------------
+# The per-triangle setup works on ``(x, y, z)`` triples of contiguous ``(n,)`` float64 columns: numpy's
+# reductions and np.cross over a last axis of length 3 are several times slower than the same
+# arithmetic on whole columns. Every expression keeps the operation order of the row-wise
+# formulation it replaced, so that the results are bit-identical to it.
 
-    Returns ``S (n, 3)`` (centre; ``|S|`` is the cosine of the cap's angular radius), ``S^ (n, 3)``
-    and ``ok (n,)`` (False for collinear points, ``O_s + O_t + O_p <= 0``).
+
+def _dot(a, b):
+    """``a . b`` of column triples, summed as ``np.einsum`` sums a last axis of 3: ``(x + z) + y``."""
+    return (a[0] * b[0] + a[2] * b[2]) + a[1] * b[1]
+
+
+def _length(a):
+    return np.sqrt(_dot(a, a))
+
+
+def _ccross(a, b):
+    """``a x b`` of column triples (the component formulas of ``np.cross`` and :func:`_cross`)."""
+    return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
+
+
+def _cunit(a):
+    """``(a / |a|, |a|)`` of a column triple (a zero vector stays zero)."""
+    n = _length(a)
+    s = np.where(n > 0, n, 1.0)
+    return (a[0] / s, a[1] / s, a[2] / s), n
+
+
+def _sub(a, b):
+    return (a[0] - b[0], a[1] - b[1], a[2] - b[2])
+
+
+def _columns(v: np.ndarray) -> tuple:
+    """``(n, 3)`` -> ``(x, y, z)`` contiguous ``(n,)`` columns."""
+    return tuple(np.ascontiguousarray(v[:, k], dtype=np.float64) for k in range(3))
+
+
+#: rows per chunk of the threaded per-triangle setup; smaller inputs run in one chunk (the threads'
+#: start-up costs more than they save)
+CHUNK_ROWS = 1 << 14
+
+
+def _chunked(count: int, fn, threads=None) -> None:
+    """``fn(i0, i1)`` over ``range(count)``, split into one chunk per worker thread when it is large.
+
+    numpy releases the GIL inside its loops, so the column arithmetic of two chunks runs on two cores.
+    Each row's arithmetic does not depend on the chunking: the results are the same for any split.
     """
-    a = np.sum((b_hat - c_hat) ** 2, -1)
-    b = np.sum((c_hat - a_hat) ** 2, -1)
-    c = np.sum((a_hat - b_hat) ** 2, -1)
+    from toolkit.projection.maps import run_chunks, thread_count
+
+    n = thread_count(threads)
+    if n == 1 or count < 2 * CHUNK_ROWS:
+        if count:
+            fn(0, count)
+        return
+    run_chunks(count, -(-count // n), fn, threads=n)
+
+
+def miter_cap(a_hat: tuple, b_hat: tuple, c_hat: tuple) -> tuple[tuple, tuple, np.ndarray, np.ndarray]:
+    """Smallest enclosing circle of three unit vectors [F (4)-(5)], on column triples ``(x, y, z)``.
+
+    Returns ``S`` (the centre; ``|S|`` is the cosine of the cap's angular radius), ``S^``, ``|S|
+    (n,)`` and ``ok (n,)`` (False for collinear points, ``O_s + O_t + O_p <= 0``).
+    """
+    def sq(p, q):  # |p - q|^2, summed in order (np.sum over a last axis of 3)
+        return ((p[0] - q[0]) ** 2 + (p[1] - q[1]) ** 2) + (p[2] - q[2]) ** 2
+
+    a, b, c = sq(b_hat, c_hat), sq(c_hat, a_hat), sq(a_hat, b_hat)
     os_, ot, op = a * (b + c - a), b * (c + a - b), c * (a + b - c)
     tot = os_ + ot + op
     ok = tot > 1e-300
-    safe = np.where(ok, tot, 1.0)[:, None]
-    S = (os_[:, None] * a_hat + ot[:, None] * b_hat + op[:, None] * c_hat) / safe
-    S = np.where((os_ <= 0)[:, None], 0.5 * (b_hat + c_hat), S)
-    S = np.where((ot <= 0)[:, None], 0.5 * (c_hat + a_hat), S)
-    S = np.where((op <= 0)[:, None], 0.5 * (a_hat + b_hat), S)
-    s_hat, s_len = _unit(S)
+    safe = np.where(ok, tot, 1.0)
+    S = tuple((os_ * a_hat[k] + ot * b_hat[k] + op * c_hat[k]) / safe for k in range(3))
+    # an obtuse corner: the circle on the opposite side as diameter
+    for w, p, q in ((os_, b_hat, c_hat), (ot, c_hat, a_hat), (op, a_hat, b_hat)):
+        m = w <= 0
+        if m.any():
+            S = tuple(np.where(m, 0.5 * (p[k] + q[k]), S[k]) for k in range(3))
+    s_hat, s_len = _cunit(S)
     ok &= s_len > 0
-    return S, s_hat, ok
+    return S, s_hat, s_len, ok
+
+
+def _eye_distance(A: tuple, B: tuple, C: tuple, plane_distance: np.ndarray) -> np.ndarray:
+    """:func:`eye_distance_to_triangle` on column triples."""
+    AB, AC = _sub(B, A), _sub(C, A)
+    N = _ccross(AB, AC)
+    nn = _dot(N, N)
+    nn_safe = np.where(nn > 0, nn, 1.0)
+    # foot of the perpendicular from the origin, in barycentrics (u on AB, v on AC)
+    t = _dot(A, N) / nn_safe
+    F = tuple(t * N[k] - A[k] for k in range(3))  # foot minus A
+    u = _dot(_ccross(F, AC), N) / nn_safe
+    v = _dot(_ccross(AB, F), N) / nn_safe
+    inside = (nn > 0) & (u >= 0) & (v >= 0) & (u + v <= 1)
+
+    def seg(P, Q):
+        d = _sub(Q, P)
+        dd = _dot(d, d)
+        s = np.clip(-_dot(P, d) / np.where(dd > 0, dd, 1.0), 0.0, 1.0)
+        return _length(tuple(P[k] + s * d[k] for k in range(3)))
+
+    edge = np.minimum(np.minimum(seg(A, B), seg(B, C)), seg(C, A))
+    return np.where(inside, np.abs(plane_distance), edge)
 
 
 def eye_distance_to_triangle(A, B, C, plane_distance=None) -> np.ndarray:
     """Distance from the origin (the eye) to the nearest point of each triangle ``A, B, C (n, 3)``.
 
     The foot of the perpendicular when it falls inside the triangle, else the nearest edge point.
+    ``plane_distance (n,)``: the distance to the triangle's plane, when the caller has it.
     """
-    AB, AC = B - A, C - A
-    N = np.cross(AB, AC)
-    nn = np.einsum("ij,ij->i", N, N)
+    A, B, C = (_columns(np.asarray(x, dtype=np.float64).reshape(-1, 3)) for x in (A, B, C))
     if plane_distance is None:
-        plane_distance = np.abs(np.einsum("ij,ij->i", A, N)) / np.sqrt(np.where(nn > 0, nn, 1.0))
-    # foot of the perpendicular from the origin, in barycentrics (u on AB, v on AC)
-    t = np.einsum("ij,ij->i", A, N) / np.where(nn > 0, nn, 1.0)
-    F = t[:, None] * N - A  # foot minus A
-    u = np.einsum("ij,ij->i", np.cross(F, AC), N) / np.where(nn > 0, nn, 1.0)
-    v = np.einsum("ij,ij->i", np.cross(AB, F), N) / np.where(nn > 0, nn, 1.0)
-    inside = (nn > 0) & (u >= 0) & (v >= 0) & (u + v <= 1)
-
-    def seg(P, Q):
-        d = Q - P
-        dd = np.einsum("ij,ij->i", d, d)
-        s = np.clip(-np.einsum("ij,ij->i", P, d) / np.where(dd > 0, dd, 1.0), 0.0, 1.0)
-        return _norm(P + s[:, None] * d)
-
-    edge = np.minimum(np.minimum(seg(A, B), seg(B, C)), seg(C, A))
-    return np.where(inside, np.abs(plane_distance), edge)
+        N = _ccross(_sub(B, A), _sub(C, A))
+        nn = _dot(N, N)
+        plane_distance = np.abs(_dot(A, N)) / np.sqrt(np.where(nn > 0, nn, 1.0))
+    return _eye_distance(A, B, C, plane_distance)
 
 
-def setup_triangles(A, B, C, *, cull_back: bool = False) -> tuple[dict, np.ndarray, np.ndarray]:
-    """Set up eye-relative triangles ``A, B, C (n, 3) float64``.
-
-    Returns ``(fields, keep, flipped)``: ``fields`` holds the geometric rows for the kept triangles
-    (cap, n, elen, det, rmin, rmax, pos, key); ``keep (n,)`` bool; ``flipped (n,)`` bool (B and C swapped).
-    """
-    A, B, C = (np.asarray(x, dtype=np.float64) for x in (A, B, C))
-    a_hat, la = _unit(A)
-    b_hat, lb = _unit(B)
-    c_hat, lc = _unit(C)
-    det_hat = np.einsum("ij,ij->i", a_hat, _cross(b_hat, c_hat))
-    flipped = det_hat < 0
-    keep = (la > 0) & (lb > 0) & (lc > 0) & (np.abs(det_hat) > DET_EPS)
-    if cull_back:
-        # Outward normals follow the stored winding, N = (B - A) x (C - A) (trimesh / OpenGL CCW).
-        # N faces the eye when N . (eye - A) = -det[A, B, C] > 0, so the front faces are the ones
-        # with det < 0 (flipped below) and the back faces, culled, are those with det > 0.
-        keep &= flipped
-    # everything below runs on the triangles kept so far (culling first halves a closed mesh's work)
-    idx = np.flatnonzero(keep)
-    if len(idx) < len(keep):
-        A, B, C, a_hat, b_hat, c_hat = (x[idx] for x in (A, B, C, a_hat, b_hat, c_hat))
-    fk = flipped[idx]
-    if np.any(fk):
-        fl = fk[:, None]
-        B2, C2 = np.where(fl, C, B), np.where(fl, B, C)
-        b2_hat, c2_hat = np.where(fl, c_hat, b_hat), np.where(fl, b_hat, c_hat)
-    else:
-        B2, C2, b2_hat, c2_hat = B, C, b_hat, c_hat
-    S, s_hat, ok = miter_cap(a_hat, b2_hat, c2_hat)
-    if not ok.all():
-        keep[idx[~ok]] = False
-        A, B2, C2, s_hat, S = (x[ok] for x in (A, B2, C2, s_hat, S))
-    e = np.stack([_cross(A, B2), _cross(B2, C2), _cross(C2, A)], axis=1)
-    nrm, elen = _unit(e)
-    det = np.einsum("ij,ij->i", A, e[:, 1])
-    Np = e.sum(axis=1)
-    lnp = _norm(Np)
-    rmax = np.maximum(np.maximum(_norm(A), _norm(B2)), _norm(C2))
+def _triangle_rows(A, B, C, a_hat, b_hat, c_hat, la, lb, lc, out: dict, sl: slice) -> None:
+    """The geometric rows of oriented triangles (``det > 0``) into ``out[...][sl]`` (see
+    :func:`setup_triangles` for the fields); ``out["ok"]`` is False where the miter cap is degenerate."""
+    S, s_hat, s_len, ok = miter_cap(a_hat, b_hat, c_hat)
+    e = (_ccross(A, B), _ccross(B, C), _ccross(C, A))
+    n, elen = out["n"][sl], out["elen"][sl]
+    for i in range(3):
+        hat, elen[:, i] = _cunit(e[i])
+        for k in range(3):
+            n[:, i, k] = hat[k]
+    det = _dot(A, e[1])
+    lnp = _length(tuple((e[0][k] + e[1][k]) + e[2][k] for k in range(3)))  # |N'|, N' = sum of the e_i
+    rmax = np.maximum(np.maximum(la, lb), lc)
     # The nearest point of the triangle to the eye bounds every fragment's distance from below (the
     # plane distance alone does not: near a silhouette, a plane seen almost edge-on passes close to
     # the eye and an extrapolated edge-pixel depth would win the depth test).
-    rmin = eye_distance_to_triangle(A, B2, C2, plane_distance=det / np.where(lnp > 0, lnp, 1.0))
-    cap = np.concatenate([s_hat, _norm(S)[:, None]], axis=1)
-    fields = dict(cap=cap, n=nrm, elen=elen, det=det, rmin=np.minimum(rmin, rmax), rmax=rmax,
-                  pos=np.stack([A, B2, C2], axis=1), key=_norm((A + B2 + C2) / 3.0))
+    rmin = _eye_distance(A, B, C, det / np.where(lnp > 0, lnp, 1.0))
+    cap, pos = out["cap"][sl], out["pos"][sl]
+    for k in range(3):
+        cap[:, k] = s_hat[k]
+        pos[:, 0, k], pos[:, 1, k], pos[:, 2, k] = A[k], B[k], C[k]
+    cap[:, 3] = s_len
+    out["det"][sl] = det
+    out["rmin"][sl] = np.minimum(rmin, rmax)
+    out["rmax"][sl] = rmax
+    out["ok"][sl] = ok
+
+
+def _centroid_distance(A, B, C) -> np.ndarray:
+    """The sort key: ``|(A + B + C) / 3|`` (A, B, C oriented: the sum's order is the drawn one)."""
+    return _length(tuple(((A[k] + B[k]) + C[k]) / 3.0 for k in range(3)))
+
+
+def _setup_mesh(rel: np.ndarray, faces: np.ndarray, *, cull_back: bool, sort: bool, threads=None):
+    """The triangle setup of one mesh: eye-relative ``rel (V, 3) float64`` vertices, ``faces (F, 3) int``.
+
+    Per vertex (once, not per corner): the columns, ``|V|`` and ``V^``. Per face (threaded chunks):
+    winding and culling. Per kept face: the sort key, then (``sort``: in front-to-back order, so that
+    the output rows need no reordering) every geometric field, in threaded chunks.
+
+    Returns ``(fields, kept, fk, flipped)``: ``fields`` as in :func:`setup_triangles`, one row per kept
+    face in output order; ``kept (P,) int64`` their face indices; ``fk (P, 3) int64`` their vertex
+    indices as drawn (B and C swapped where flipped); ``flipped (F,) bool`` (``det[A, B, C] < 0``).
+    """
+    faces = np.asarray(faces, dtype=np.int64)
+    F = len(faces)
+    V = _columns(rel)
+    V_hat, lv = _cunit(V)
+    v_ok = lv > 0
+    cols = tuple(np.ascontiguousarray(faces[:, k]) for k in range(3))
+    keep = np.empty(F, bool)
+    flipped = np.empty(F, bool)
+    check_v = not v_ok.all()
+
+    def orient(i0, i1):
+        ia, ib, ic = (c[i0:i1] for c in cols)
+        det_hat = _dot(tuple(h[ia] for h in V_hat), _ccross(tuple(h[ib] for h in V_hat), tuple(h[ic] for h in V_hat)))
+        fl = det_hat < 0
+        kp = np.abs(det_hat) > DET_EPS
+        if check_v:
+            kp &= v_ok[ia] & v_ok[ib] & v_ok[ic]
+        if cull_back:
+            # Outward normals follow the stored winding, N = (B - A) x (C - A) (trimesh / OpenGL CCW).
+            # N faces the eye when N . (eye - A) = -det[A, B, C] > 0, so the front faces are the ones
+            # with det < 0 (flipped below) and the back faces, culled, are those with det > 0.
+            kp &= fl
+        flipped[i0:i1], keep[i0:i1] = fl, kp
+
+    _chunked(F, orient, threads)
+    # everything below runs on the triangles kept so far (culling first halves a closed mesh's work)
+    kept = np.flatnonzero(keep)
+    fk = faces[kept]
+    fl = flipped[kept]
+    if fl.any():  # every kept triangle is drawn with det > 0: B and C swapped where det < 0
+        fk[fl, 1], fk[fl, 2] = fk[fl, 2], fk[fl, 1].copy()
+    P = len(kept)
+    key = np.empty(P)
+
+    def corners(idx, arrays):
+        return tuple(tuple(a[i] for a in arrays) for i in idx)
+
+    def keys(i0, i1):
+        key[i0:i1] = _centroid_distance(*corners((fk[i0:i1, 0], fk[i0:i1, 1], fk[i0:i1, 2]), V))
+
+    _chunked(P, keys, threads)
+    if sort:
+        # front to back by centroid distance, ties in the mesh's face order (stable), after culling
+        order = np.argsort(key, kind="stable")
+        kept, fk, key = kept[order], fk[order], key[order]
+    out = dict(cap=np.empty((P, 4)), n=np.empty((P, 3, 3)), elen=np.empty((P, 3)), det=np.empty(P),
+               rmin=np.empty(P), rmax=np.empty(P), pos=np.empty((P, 3, 3)), ok=np.empty(P, bool))
+
+    def rows(i0, i1):
+        idx = tuple(np.ascontiguousarray(fk[i0:i1, k]) for k in range(3))
+        A, B, C = corners(idx, V)
+        a_hat, b_hat, c_hat = corners(idx, V_hat)
+        _triangle_rows(A, B, C, a_hat, b_hat, c_hat, lv[idx[0]], lv[idx[1]], lv[idx[2]], out, slice(i0, i1))
+
+    _chunked(P, rows, threads)
+    out["key"] = key
+    ok = out.pop("ok")
+    if not ok.all():
+        out = {k: v[ok] for k, v in out.items()}
+        kept, fk = kept[ok], fk[ok]
+    return out, kept, fk, flipped
+
+
+def setup_triangles(A, B, C, *, cull_back: bool = False, threads=None) -> tuple[dict, np.ndarray, np.ndarray]:
+    """Set up eye-relative triangles ``A, B, C (n, 3) float64``.
+
+    Returns ``(fields, keep, flipped)``: ``fields`` holds the geometric rows for the kept triangles,
+    in input order: cap (P, 4), n (P, 3, 3), elen (P, 3), det, rmin, rmax (P,), pos (P, 3, 3) (A, B, C
+    as drawn: B and C swapped where flipped), key (P,); ``keep (n,)`` bool; ``flipped (n,)`` bool (B
+    and C swapped). ``threads``: worker threads (default: one per CPU core; the results do not depend
+    on it).
+    """
+    A, B, C = (np.asarray(x, dtype=np.float64).reshape(-1, 3) for x in (A, B, C))
+    n = len(A)
+    fields, kept, _, flipped = _setup_mesh(np.concatenate([A, B, C]), np.arange(3 * n).reshape(3, n).T,
+                                           cull_back=cull_back, sort=False, threads=threads)
+    keep = np.zeros(n, bool)
+    keep[kept] = True
     return fields, keep, flipped
 
 
@@ -393,17 +540,12 @@ def build_primitives(scene, eye, *, cull_back: bool = False, by_kind: bool = Fal
         mat = mats[mesh.material]
         rel = mesh.vertices - eye  # float64, before any float32
         f = mesh.faces
-        fields, keep, flipped = setup_triangles(rel[f[:, 0]], rel[f[:, 1]], rel[f[:, 2]], cull_back=cull_back)
-        kept_idx = np.flatnonzero(keep)
+        # sorted front to back by centroid distance, ties in the mesh's face order, after culling
+        fields, kept_idx, fk, flipped = _setup_mesh(rel, f, cull_back=cull_back, sort=True)
         P = len(kept_idx)
         if P == 0:
             continue
-        # front to back by centroid distance, ties in the mesh's face order (stable), after culling
-        order = np.argsort(fields["key"], kind="stable")
-        fields = {k: v[order] for k, v in fields.items()}
-        kept_idx = kept_idx[order]
         flipped_k = flipped[kept_idx]
-        fk = np.where(flipped_k[:, None], f[kept_idx][:, [0, 2, 1]], f[kept_idx])
         row = _empty(P)
         row.update(fields)
         row["kind"][:] = TRI
