@@ -1,7 +1,9 @@
 // Fragment evaluation on the visual sphere [F (1)-(18)]; numpy twin: toolkit/raster/fragments.py.
-// Primitive record: PRIM_NQ vec4 (layout: toolkit/raster/gl_raster.py pack_primitives; prim[b + 15].w:
-// the edge bits: bit k set: triangle edge k ramped, clear: internal edge, tested hard; bit k + 3: the
-// farther face of a fold, ramp moved one pixel inwards).
+// Primitive record: PRIM_NQ vec4 (layout: toolkit/raster/gl_raster.py pack_primitives). The tests read
+// rows 0-7 (VsRec, loaded by vs_rec(p) through VS_REC(p, row): an includer may stage the rows, e.g.
+// raster.comp in shared memory; default: the Prims buffer); row 5.x holds the edge bits: bit k set: triangle edge k ramped, clear: internal
+// edge, tested hard; bit k + 3: the farther face of a fold, ramp moved one pixel inwards. The attributes
+// (rows 4-15, vs_fragment_attrs) are read from the Prims buffer by the primitive's global index.
 #include "raster/steps.glsl"
 #include "shading/texture.glsl"
 #include "shading/lighting.glsl"
@@ -36,11 +38,26 @@
 #define FLAG_TEXTURE 2
 #define FLAG_BUMP 4
 layout(std430, binding = 2) readonly buffer Prims { vec4 prim[]; };
+#ifndef VS_REC
+#define VS_REC(p, row) prim[(p) * PRIM_NQ + (row)]
+#endif
+
+// Rows 0-7 of a record: all that the sphere tests read, loaded before any branch (llvmpipe turns a read
+// under a divergent branch into a per-lane gather; straight-line code reading one index for the whole
+// workgroup, as raster.comp's unrolled chunk does, gets a single load).
+struct VsRec { vec4 q0, q1, q2, q3, q4, q5, q6, q7; };
+
+VsRec vs_rec(int p) {
+    VsRec R;
+    R.q0 = VS_REC(p, 0); R.q1 = VS_REC(p, 1); R.q2 = VS_REC(p, 2); R.q3 = VS_REC(p, 3);
+    R.q4 = VS_REC(p, 4); R.q5 = VS_REC(p, 5); R.q6 = VS_REC(p, 6); R.q7 = VS_REC(p, 7);
+    return R;
+}
 
 // The cap test, scaled by 1/sin(cap radius): about the angular distance to the rim (for gpstep).
-void vs_cap_test(int b, vec3 G, vec3 dx, vec3 dy, out vec4 q0, out float gc, out float gcx, out float gcy) {
-    q0 = prim[b];
-    float inv_s = 1.0 / max(prim[b + 7].w, 1e-12);  // sin of the cap radius, from float64
+void vs_cap_test(VsRec R, vec3 G, vec3 dx, vec3 dy, out vec4 q0, out float gc, out float gcx, out float gcy) {
+    q0 = R.q0;
+    float inv_s = 1.0 / max(R.q7.w, 1e-12);  // sin of the cap radius, from float64
     gc = (dot(G, q0.xyz) - q0.w) * inv_s;
     gcx = dot(dx, q0.xyz) * inv_s;
     gcy = dot(dy, q0.xyz) * inv_s;
@@ -58,11 +75,12 @@ float vs_tri_edge(int soft, int k, float g, float gx, float gy, float delta, boo
 
 // Each returns the mask in [0, 1]; inside: the pixel centre passes every test; r: distance;
 // bary: (b_A, b_B, b_C) (triangles).
-float vs_frag_tri(int p, vec3 G, vec3 dx, vec3 dy, float delta, out bool inside, out float r, out vec3 bary) {
-    int b = p * PRIM_NQ;
+float vs_frag_tri(VsRec R, vec3 G, vec3 dx, vec3 dy, float delta, out bool inside, out float r, out vec3 bary) {
+    vec4 q1 = R.q1, q2 = R.q2, q3 = R.q3, q4 = R.q4;
+    int soft = int(R.q5.x);
     vec4 q0;
     float gc, gcx, gcy;
-    vs_cap_test(b, G, dx, dy, q0, gc, gcx, gcy);
+    vs_cap_test(R, G, dx, dy, q0, gc, gcx, gcy);
     inside = false;
     r = 0.0;
     bary = vec3(0.0);
@@ -73,14 +91,12 @@ float vs_frag_tri(int p, vec3 G, vec3 dx, vec3 dy, float delta, out bool inside,
     if (gc < -GUARD_PX * sqrt(gcx * gcx + gcy * gcy)) return 0.0;
     float m = 1.0;
 #endif
-    vec4 q1 = prim[b + 1], q2 = prim[b + 2], q3 = prim[b + 3], q4 = prim[b + 4];
     float g1 = dot(G, q1.xyz), g2 = dot(G, q2.xyz), g3 = dot(G, q3.xyz);
     inside = g1 >= 0.0 && g2 >= 0.0 && g3 >= 0.0;
 #if STEP != 0
     // the cap only clips the ramps' corner spikes outside the triangle (numpy twin: fragments.evaluate)
     if (inside) m = 1.0;
     // internal edges (bit clear) are hard and watertight, boundary edges ramped
-    int soft = int(prim[b + 15].w);
     bool t1 = vs_tie_break(q1.xyz), t2 = vs_tie_break(q2.xyz), t3 = vs_tie_break(q3.xyz);
     m = min(m, vs_tri_edge(soft, 0, g1, dot(dx, q1.xyz), dot(dy, q1.xyz), delta, t1));
     m = min(m, vs_tri_edge(soft, 1, g2, dot(dx, q2.xyz), dot(dy, q2.xyz), delta, t2));
@@ -104,15 +120,14 @@ float vs_frag_tri(int p, vec3 G, vec3 dx, vec3 dy, float delta, out bool inside,
     return m;
 }
 
-float vs_frag_line(int p, vec3 G, vec3 dx, vec3 dy, float delta, out bool inside, out float r, out vec3 bary) {
-    int b = p * PRIM_NQ;
+float vs_frag_line(VsRec R, vec3 G, vec3 dx, vec3 dy, float delta, out bool inside, out float r, out vec3 bary) {
     vec4 q0;
     float gc, gcx, gcy;
-    vs_cap_test(b, G, dx, dy, q0, gc, gcx, gcy);
+    vs_cap_test(R, G, dx, dy, q0, gc, gcx, gcy);
     inside = false;
     r = 0.0;
     bary = vec3(0.0);
-    vec4 q1 = prim[b + 1], q4 = prim[b + 4], q5 = prim[b + 5];
+    vec4 q1 = R.q1, q4 = R.q4, q5 = R.q5;
     float g = dot(G, q1.xyz);
     float gx = dot(dx, q1.xyz), gy = dot(dy, q1.xyz);
     float half_w = 0.5 * q5.y;
@@ -131,7 +146,7 @@ float vs_frag_line(int p, vec3 G, vec3 dx, vec3 dy, float delta, out bool inside
     float m = min(prof, seg);
     if (m <= 0.0) return 0.0;
     inside = d <= half_w && gc >= 0.0;
-    vec3 A = prim[b + 6].xyz, B = prim[b + 7].xyz;
+    vec3 A = R.q6.xyz, B = R.q7.xyz;
     vec3 Gp = G - g * q1.xyz;
     float den = dot(cross(Gp, B - A), q1.xyz);
     r = den > 0.0 ? q1.w / den : q4.z;
@@ -139,11 +154,10 @@ float vs_frag_line(int p, vec3 G, vec3 dx, vec3 dy, float delta, out bool inside
     return m;
 }
 
-float vs_frag_particle(int p, vec3 G, vec3 dx, vec3 dy, float delta, out bool inside, out float r, out vec3 bary) {
-    int b = p * PRIM_NQ;
+float vs_frag_particle(VsRec R, vec3 G, vec3 dx, vec3 dy, float delta, out bool inside, out float r, out vec3 bary) {
     vec4 q0;
     float gc, gcx, gcy;
-    vs_cap_test(b, G, dx, dy, q0, gc, gcx, gcy);
+    vs_cap_test(R, G, dx, dy, q0, gc, gcx, gcy);
     inside = false;
     r = 0.0;
     bary = vec3(0.0);
@@ -151,9 +165,9 @@ float vs_frag_particle(int p, vec3 G, vec3 dx, vec3 dy, float delta, out bool in
     float m = eye_in ? 1.0 : vs_edge_step(gc, gcx, gcy, delta, true);
     if (m <= 0.0) return 0.0;
     inside = eye_in || gc >= 0.0;
-    vec4 q4 = prim[b + 4];
-    vec3 P = prim[b + 6].xyz;
-    float rad = prim[b + 5].z;
+    vec4 q4 = R.q4;
+    vec3 P = R.q6.xyz;
+    float rad = R.q5.z;
     float gp = dot(G, P);
     float disc = max(gp * gp - dot(P, P) + rad * rad, 0.0);
     r = eye_in ? gp + sqrt(disc) : gp - sqrt(disc);
@@ -162,19 +176,19 @@ float vs_frag_particle(int p, vec3 G, vec3 dx, vec3 dy, float delta, out bool in
 }
 
 // any kind (compiled-out kinds are absent from the scene)
-float vs_fragment(int p, vec3 G, vec3 dx, vec3 dy, float delta, out bool inside, out float r, out vec3 bary) {
-    int kind = int(prim[p * PRIM_NQ + 4].w);
+float vs_fragment(VsRec R, vec3 G, vec3 dx, vec3 dy, float delta, out bool inside, out float r, out vec3 bary) {
+    int kind = int(R.q4.w);
     inside = false;
     r = 0.0;
     bary = vec3(0.0);
 #if HAS_TRI
-    if (kind == 0) return vs_frag_tri(p, G, dx, dy, delta, inside, r, bary);
+    if (kind == 0) return vs_frag_tri(R, G, dx, dy, delta, inside, r, bary);
 #endif
 #if HAS_LINE
-    if (kind == 1) return vs_frag_line(p, G, dx, dy, delta, inside, r, bary);
+    if (kind == 1) return vs_frag_line(R, G, dx, dy, delta, inside, r, bary);
 #endif
 #if HAS_PARTICLE
-    if (kind == 2) return vs_frag_particle(p, G, dx, dy, delta, inside, r, bary);
+    if (kind == 2) return vs_frag_particle(R, G, dx, dy, delta, inside, r, bary);
 #endif
     return 0.0;
 }

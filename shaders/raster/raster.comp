@@ -1,148 +1,187 @@
 #version 430
-// One invocation per pixel, one workgroup per TILE x TILE tile: walks the tile's ordered primitive list
-// (from bin_refine.comp) and evaluates the sphere tests, so the cost follows the covered pixels.
-// HSR: 0 depth test, 1 front-to-back coverage accumulation [F (19)-(20)], 2 sum. No barriers.
-#include "raster/fragment.glsl"
+// One workgroup per TILE x TILE tile, one invocation per pixel: evaluates the sphere tests of the tile's
+// ordered primitive list (from bin_refine.comp) only, so the cost follows the covered pixels.
+// HSR: 0 depth test, 1 front-to-back coverage accumulation [F (19)-(20)], 2 sum.
+//
+// One dispatch handles one CHUNK of every listed tile's list (pass `pass_index`: entries
+// [pass_index * CHUNK, + CHUNK)); the host dispatches pass k for the tiles whose list is longer than
+// k * CHUNK. The workgroup first copies the chunk's test rows into shared memory (one primitive per
+// invocation), then every pixel evaluates the chunk in straight-line code (unrolled, no loop): on
+// llvmpipe a read at one index for the whole workgroup outside any loop or branch is a single load,
+// where the same read in a loop is a per-lane gather (a 15-primitive test loop: 54 ms unrolled, 218 ms
+// as a loop, 1280x720, 8x8 tiles).
+// A pixel's running state (coverage, nearest fragments) is carried between the passes in `state`.
 #ifndef TILE
 #define TILE 16
 #endif
 #ifndef HSR
 #define HSR 0
 #endif
+#ifndef CHUNK
+#define CHUNK 16
+#endif
+#define REC_ROWS 8
+shared vec4 s_rec[CHUNK * REC_ROWS];  // the chunk's test rows (rows 0-7 of each record)
+shared int s_id[CHUNK];               // their global primitive indices
+#define VS_REC(k, row) s_rec[(k) * REC_ROWS + (row)]
+#include "raster/fragment.glsl"
 layout(local_size_x = TILE, local_size_y = TILE) in;
 layout(std430, binding = 0) readonly buffer MapBuf { vec4 map_px[]; };
 layout(std430, binding = 1) readonly buffer Deriv { vec4 deriv[]; };
 layout(std430, binding = 12) readonly buffer FineLists { int flist[]; };
 layout(std430, binding = 13) readonly buffer FineOff { ivec2 fine[]; };
+layout(std430, binding = 14) readonly buffer PassTiles { ivec2 pass_tiles[]; };  // (tile, state slot or -1)
+layout(std430, binding = 15) buffer State { vec4 state[]; };  // 3 per pixel of a multi-pass tile
 layout(std430, binding = 7) writeonly buffer Out { vec4 outbuf[]; };      // (rgb premultiplied, coverage), (r, id, bA, bB)
 layout(std430, binding = 8) writeonly buffer OutN { vec4 outnrm[]; };     // (normal, 0)
 uniform ivec2 size;
 uniform int tiles_x;
-uniform int first_line;      // primitive index ranges by kind (depth and sum modes sort by kind)
-uniform int first_particle;
+uniform int pass_index;
+uniform int tile_base;       // this pass's entries in pass_tiles start here
 
-// first position in flist[a, b) (ascending) holding a value >= v
-int vs_lower_bound(int a, int b, int v) {
-    while (a < b) {
-        int mid = (a + b) / 2;
-        if (flist[mid] < v) a = mid + 1; else b = mid;
-    }
-    return a;
-}
+#if HAS_TRI && !HAS_LINE && !HAS_PARTICLE
+#define VS_EVAL vs_frag_tri   // triangles only: no dispatch on the kind
+#else
+#define VS_EVAL vs_fragment
+#endif
 
+// one primitive of the chunk (k: a constant); positions past the chunk's end contribute nothing
 #if HSR == 0
-#define VS_UPDATE \
+#define VS_STEP(k) { \
+    VsRec R = vs_rec(k); \
+    int q = s_id[k]; \
+    bool ins; \
+    float r; \
+    vec3 bary; \
+    float m = VS_EVAL(R, G, d0.xyz, d1.xyz, d0.w, ins, r, bary); \
+    m = (k) < n ? m : 0.0; \
     if (m > 0.0) { \
         msum += m; \
-        if (ins && r < best_in_r) { best_in_r = r; best_in = q; best_in_b = bary; } \
-        if (r < best_any_r) { best_any_r = r; best_any = q; best_any_b = bary; } \
-    }
-#elif HSR == 2
-#define VS_UPDATE \
+        if (ins && r < best_in_r) { best_in_r = r; best_in = q; best_in_b = bary.xy; } \
+        if (r < best_any_r) { best_any_r = r; best_any = q; best_any_b = bary.xy; } \
+    } }
+#elif HSR == 1
+#define VS_STEP(k) { \
+    VsRec R = vs_rec(k); \
+    int q = s_id[k]; \
+    bool ins; \
+    float r; \
+    vec3 bary; \
+    float m = VS_EVAL(R, G, d0.xyz, d1.xyz, d0.w, ins, r, bary); \
+    float w = (k) < n ? min(m, 1.0 - mb) : 0.0; \
+    if (w > 0.0) { \
+        vec3 c, nn; \
+        vs_fragment_attrs(q, G, r, bary, c, nn); \
+        mb += w; cacc += w * c; nacc += w * nn; racc += w * r; \
+        if (w > best_w) { best_w = w; best = q; best_b = bary.xy; } \
+    } }
+#else
+#define VS_STEP(k) { \
+    VsRec R = vs_rec(k); \
+    int q = s_id[k]; \
+    bool ins; \
+    float r; \
+    vec3 bary; \
+    float m = VS_EVAL(R, G, d0.xyz, d1.xyz, d0.w, ins, r, bary); \
+    m = (k) < n ? m : 0.0; \
     if (m > 0.0) { \
-        vec3 c, n; \
-        vs_fragment_attrs(q, G, r, bary, c, n); \
-        mb += m; cacc += m * c; nacc += m * n; racc += m * r; \
-        if (m > best_w) { best_w = m; best = q; best_b = bary; } \
-    }
+        vec3 c, nn; \
+        vs_fragment_attrs(q, G, r, bary, c, nn); \
+        mb += m; cacc += m * c; nacc += m * nn; racc += m * r; \
+        if (m > best_w) { best_w = m; best = q; best_b = bary.xy; } \
+    } }
 #endif
+#define VS_STEP4(b) VS_STEP(b) VS_STEP(b + 1) VS_STEP(b + 2) VS_STEP(b + 3)
+#define VS_STEP16(b) VS_STEP4(b) VS_STEP4(b + 4) VS_STEP4(b + 8) VS_STEP4(b + 12)
 
 void main() {
-    ivec2 tcoord = ivec2(gl_WorkGroupID.xy);
-    int tile = tcoord.y * tiles_x + tcoord.x;
-    ivec2 pxy = ivec2(gl_GlobalInvocationID.xy);
-    if (pxy.x >= size.x || pxy.y >= size.y) return;
+    ivec2 entry = pass_tiles[tile_base + int(gl_WorkGroupID.x)];
+    int tile = entry.x;
+    ivec2 pxy = ivec2(tile % tiles_x, tile / tiles_x) * TILE + ivec2(gl_LocalInvocationID.xy);
+    // every invocation stays to the barrier; pixels past the map's edge only stage
+    bool in_map = pxy.x < size.x && pxy.y < size.y;
     int pix = pxy.y * size.x + pxy.x;
-    vec4 mp = map_px[pix];
-    vec4 o0 = vec4(0.0), o1 = vec4(0.0, -1.0, 0.0, 0.0), o2 = vec4(0.0);
-    if (mp.w > 0.5) {
-        vec3 G = mp.xyz;
-        vec4 d0 = deriv[2 * pix];
-        vec4 d1 = deriv[2 * pix + 1];
-        ivec2 fl = fine[tile];
-        float msum = 0.0;
+    vec4 mp = in_map ? map_px[pix] : vec4(0.0);
+    bool valid = mp.w > 0.5;
+    vec3 G = mp.xyz;
+    vec4 d0 = in_map ? deriv[2 * pix] : vec4(0.0);
+    vec4 d1 = in_map ? deriv[2 * pix + 1] : vec4(0.0);
+    ivec2 fl = fine[tile];
+    int first = pass_index * CHUNK;
+    int n = clamp(fl.y - first, 0, CHUNK);
+    bool last = first + CHUNK >= fl.y;
+    int li = int(gl_LocalInvocationIndex);
+    int st = 3 * (entry.y * TILE * TILE + li);  // this pixel's state (entry.y >= 0 where it has more passes)
+    if (li < n) {
+        int q = flist[fl.x + first + li];
+        int b = q * PRIM_NQ;
+        s_id[li] = q;
+        for (int j = 0; j < REC_ROWS; ++j) s_rec[li * REC_ROWS + j] = prim[b + j];
+    }
+    memoryBarrierShared();
+    barrier();
 #if HSR == 0
-        float best_in_r = 3.0e38, best_any_r = 3.0e38;
-        int best_in = -1, best_any = -1;
-        vec3 best_in_b = vec3(0.0), best_any_b = vec3(0.0);
+    float msum = 0.0, best_in_r = 3.0e38, best_any_r = 3.0e38;
+    int best_in = -1, best_any = -1;
+    vec2 best_in_b = vec2(0.0), best_any_b = vec2(0.0);
+    if (pass_index > 0 && in_map) {
+        vec4 s0 = state[st], s1 = state[st + 1], s2 = state[st + 2];
+        msum = s0.x; best_in_r = s0.y; best_in = floatBitsToInt(s0.z); best_any_r = s0.w;
+        best_in_b = s1.xy; best_any_b = s1.zw; best_any = floatBitsToInt(s2.x);
+    }
 #else
-        float mb = 0.0, racc = 0.0, best_w = 0.0;
-        vec3 cacc = vec3(0.0), nacc = vec3(0.0), best_b = vec3(0.0);
-        int best = -1;
+    float mb = 0.0, racc = 0.0, best_w = 0.0;
+    vec3 cacc = vec3(0.0), nacc = vec3(0.0);
+    vec2 best_b = vec2(0.0);
+    int best = -1;
+    if (pass_index > 0 && in_map) {
+        vec4 s0 = state[st], s1 = state[st + 1], s2 = state[st + 2];
+        cacc = s0.xyz; mb = s0.w; nacc = s1.xyz; racc = s1.w;
+        best_w = s2.x; best = floatBitsToInt(s2.y); best_b = s2.zw;
+    }
 #endif
-#if HSR == 1
-        // front to back: one loop in the global (distance) order
-        for (int k = fl.x; k < fl.x + fl.y; ++k) {
-            int q = flist[k];
-            bool ins;
-            float r;
-            vec3 bary;
-            float m = vs_fragment(q, G, d0.xyz, d1.xyz, d0.w, ins, r, bary);
-            if (m <= 0.0) continue;
-            float w = min(m, 1.0 - mb);
-            if (w <= 0.0) continue;
-            vec3 c, n;
-            vs_fragment_attrs(q, G, r, bary, c, n);
-            mb += w;
-            cacc += w * c;
-            nacc += w * n;
-            racc += w * r;
-            if (w > best_w) { best_w = w; best = q; best_b = bary; }
-            if (mb >= 1.0) break;
-        }
+    // the chunk: straight-line code (invalid pixels evaluate too, their result is dropped)
+#if CHUNK == 16
+    VS_STEP16(0)
+#elif CHUNK == 8
+    VS_STEP4(0) VS_STEP4(4)
+#elif CHUNK == 32
+    VS_STEP16(0) VS_STEP16(16)
 #else
-        // depth / sum: the primitives are sorted by kind, so each kind gets its own loop (a GPU
-        // without divergent branches pays for every kind's code in a mixed loop)
-        int k_line = vs_lower_bound(fl.x, fl.x + fl.y, first_line);
-        int k_part = vs_lower_bound(k_line, fl.x + fl.y, first_particle);
-#if HAS_TRI
-        for (int k = fl.x; k < k_line; ++k) {
-            int q = flist[k];
-            bool ins;
-            float r;
-            vec3 bary;
-            float m = vs_frag_tri(q, G, d0.xyz, d1.xyz, d0.w, ins, r, bary);
-            VS_UPDATE
-        }
+#error "CHUNK: 8, 16 or 32"
 #endif
-#if HAS_LINE
-        for (int k = k_line; k < k_part; ++k) {
-            int q = flist[k];
-            bool ins;
-            float r;
-            vec3 bary;
-            float m = vs_frag_line(q, G, d0.xyz, d1.xyz, d0.w, ins, r, bary);
-            VS_UPDATE
-        }
+    if (!in_map) return;
+    if (!last) {  // more passes follow for this tile: keep the state
+#if HSR == 0
+        state[st] = vec4(msum, best_in_r, intBitsToFloat(best_in), best_any_r);
+        state[st + 1] = vec4(best_in_b, best_any_b);
+        state[st + 2] = vec4(intBitsToFloat(best_any), 0.0, 0.0, 0.0);
+#else
+        state[st] = vec4(cacc, mb);
+        state[st + 1] = vec4(nacc, racc);
+        state[st + 2] = vec4(best_w, intBitsToFloat(best), best_b);
 #endif
-#if HAS_PARTICLE
-        for (int k = k_part; k < fl.x + fl.y; ++k) {
-            int q = flist[k];
-            bool ins;
-            float r;
-            vec3 bary;
-            float m = vs_frag_particle(q, G, d0.xyz, d1.xyz, d0.w, ins, r, bary);
-            VS_UPDATE
-        }
-#endif
-#endif
+        return;
+    }
+    vec4 o0 = vec4(0.0), o1 = vec4(0.0, -1.0, 0.0, 0.0), o2 = vec4(0.0);
+    if (valid) {
 #if HSR == 0
         bool have_in = best_in >= 0;
         int win = have_in ? best_in : best_any;
         if (win >= 0) {
             float r = have_in ? best_in_r : best_any_r;
-            vec3 bary = have_in ? best_in_b : best_any_b;
-            vec3 c, n;
-            vs_fragment_attrs(win, G, r, bary, c, n);
+            vec2 b2 = have_in ? best_in_b : best_any_b;
+            vec3 c, nn;
+            vs_fragment_attrs(win, G, r, vec3(b2, 1.0 - b2.x - b2.y), c, nn);
             float cov = min(1.0, msum);
             o0 = vec4(c * cov, cov);
-            o1 = vec4(r, float(win), bary.x, bary.y);
-            o2 = vec4(n, 0.0);
+            o1 = vec4(r, float(win), b2);
+            o2 = vec4(nn, 0.0);
         }
 #else
         if (best >= 0) {
             o0 = vec4(cacc, mb);
-            o1 = vec4(mb > 0.0 ? racc / mb : 0.0, float(best), best_b.x, best_b.y);
+            o1 = vec4(mb > 0.0 ? racc / mb : 0.0, float(best), best_b);
             o2 = vec4(nacc, 0.0);
         }
 #endif

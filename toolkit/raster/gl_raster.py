@@ -16,8 +16,9 @@ Per frame (:meth:`Rasterizer.render`):
 3. ``bin_refine.comp`` once per finer level: one invocation per child tile filters its
    parent's list, order preserved, no atomics or barriers;
 4. ``raster.comp``: one invocation per pixel, one workgroup per fine tile, evaluates only the
-   primitives of its tile's list, so the cost follows the covered pixels (front-to-back mode stops a
-   pixel once it is fully covered);
+   primitives of its tile's list, so the cost follows the covered pixels; the list is staged in
+   shared memory a chunk at a time (each record read once per tile, not once per pixel); front-to-back
+   mode stops a pixel once it is fully covered, and the tile once all its pixels are;
 5. ``shade.comp``: per-pixel lighting of Phong-shaded materials.
 
 Shaders are specialized per frame with ``#define`` s (step, hidden-surface mode, the primitive kinds
@@ -43,6 +44,8 @@ PRIM_NQ = 16
 #: llvmpipe ends a shader invocation's loops after 65535 iterations in all (its loop limiter); every
 #: list one invocation walks must be shorter (GPUs have no such limit)
 LOOP_LIMIT = 65_000
+#: primitives per raster pass (raster.comp evaluates a chunk in straight-line code)
+CHUNK = 16
 SERIAL_CONE_PX = 128  # tile cones up to this size: one invocation per tile (2 x 128^2 iterations < the limit)
 STEP_CODES = {"bstep": 0, "pstep": 1, "gpstep": 2}
 HSR_CODES = {"depth": 0, "front-to-back": 1, "sum": 2}
@@ -57,7 +60,7 @@ def pack_primitives(prims) -> np.ndarray:
     q[:, 1:4, :3] = prims.n
     q[:, 1:4, 3] = prims.elen
     q[:, 4, 0], q[:, 4, 1], q[:, 4, 2], q[:, 4, 3] = prims.det, prims.rmin, prims.rmax, prims.kind
-    q[:, 5, 0] = np.arccos(np.clip(prims.cap[:, 3], -1.0, 1.0))
+    q[:, 5, 0] = prims.soft  # bit k: triangle edge k ramped (boundary); clear: internal, hard
     q[:, 5, 1], q[:, 5, 2], q[:, 5, 3] = prims.width, prims.radius, prims.flags
     q[:, 6, :3], q[:, 6, 3] = prims.pos[:, 0], prims.material
     q[:, 7, :3] = prims.pos[:, 1]
@@ -66,7 +69,6 @@ def pack_primitives(prims) -> np.ndarray:
     q[:, 11:14, :3] = prims.normal
     q[:, 8:14, 3] = prims.uv.reshape(P, 6)
     q[:, 14:16, :3] = prims.tangent
-    q[:, 15, 3] = prims.soft  # bit k: triangle edge k ramped (boundary); clear: internal, hard
     return q
 
 
@@ -386,13 +388,40 @@ class Rasterizer:
         if len(chain) == 1:
             list_bufs[0].bind_to_storage_buffer(12)
             rec_bufs[0].bind_to_storage_buffer(13)
-        rast = self._program("raster/raster.comp", defines)
+        ctx.finish()
+        t_bin = time.perf_counter()
+        # raster passes: pass k evaluates entries [k CHUNK, (k + 1) CHUNK) of the tiles whose list is longer
+        # than k CHUNK (the fine counts come back: 8 bytes a tile); tiles with an empty list are cleared
+        if len(chain) == 1:
+            counts = recs[0][:, 1].astype(np.int64)
+        else:
+            counts = np.frombuffer(rec_bufs[-1].read(), dtype=np.int32).reshape(-1, 2)[:self.n_tiles, 1].astype(np.int64)
+        multi = np.flatnonzero(counts > CHUNK)
+        slot = np.full(self.n_tiles, -1, np.int64)
+        slot[multi] = np.arange(len(multi))
+        n_pass = int(-(-counts.max(initial=0) // CHUNK))
+        entries = [np.flatnonzero(counts == 0)]
+        entries += [np.flatnonzero(counts > k * CHUNK) for k in range(n_pass)]
+        bases = np.concatenate([[0], np.cumsum([len(e) for e in entries])])
+        tiles = np.concatenate(entries)
+        pass_buf = self._buffer("pass_tiles", np.stack([tiles, slot[tiles]], axis=1).astype(np.int32))
+        pass_buf.bind_to_storage_buffer(14)
+        state_buf = self._reserve("state", 48 * self.tile * self.tile * max(len(multi), 1))
+        state_buf.bind_to_storage_buffer(15)
+        if len(entries[0]):
+            clear = self._program("raster/raster_clear.comp", {"TILE": self.tile, "NEED_NORMAL": defines["NEED_NORMAL"]})
+            _set(clear, "size", (self.W, self.H))
+            _set(clear, "tiles_x", self.tiles_x)
+            _set(clear, "tile_base", 0)
+            clear.run(len(entries[0]))
+        rast = self._program("raster/raster.comp", {**defines, "CHUNK": CHUNK})
         _set(rast, "size", (self.W, self.H))
         _set(rast, "tiles_x", self.tiles_x)
-        _set(rast, "first_line", int(np.searchsorted(prims.kind, LINE)) if hsr != "front-to-back" else 0)
-        _set(rast, "first_particle", int(np.searchsorted(prims.kind, PARTICLE)) if hsr != "front-to-back" else 0)
-        rast.run(self.tiles_x, self.tiles_y)
-        ctx.memory_barrier()
+        for k in range(n_pass):
+            _set(rast, "pass_index", k)
+            _set(rast, "tile_base", int(bases[k + 1]))
+            rast.run(len(entries[k + 1]))
+            ctx.memory_barrier()
         shading_ms = 0.0
         if any(m.shading == "phong" for m in scene.materials):
             shp = self._program("shading/shade.comp", {k: defines[k] for k in ("HAS_TRI", "HAS_LINE", "HAS_PARTICLE", "NEED_TEX", "NEED_NORMAL", "NEED_BUMP")})
@@ -409,6 +438,7 @@ class Rasterizer:
         t3 = time.perf_counter()
         timings = {"setup": 1e3 * (t1 - t0), "upload": 1e3 * (t2 - t1), "gpu": 1e3 * (t3 - t2), "shading": shading_ms}
         timings["setup_only"] = 1e3 * (tb - t0)
+        timings["gpu_binning"] = 1e3 * (t_bin - t2)
         timings["coarse_binning"] = 1e3 * (t1 - tb)
         if not readback:
             timings["readback"] = 0.0
