@@ -71,9 +71,13 @@ def tile_cones(dirs: np.ndarray, valid: np.ndarray, tile: int, dgx: np.ndarray, 
 def prim_bins(prims, pixel_angle: float) -> np.ndarray:
     """Binning records ``(P, 4)``: ``(cos b, sin b, b, 0)`` with ``b`` the cap angle widened by half a
     line width of ``pixel_angle`` (the map's largest pixel angle)."""
+    out = np.zeros((len(prims), 4))
     b = np.arccos(np.clip(prims.cap[:, 3], -1.0, 1.0)) + 0.5 * prims.width * pixel_angle
-    b = np.minimum(b, np.pi)
-    return np.stack([np.cos(b), np.sin(b), b, np.zeros_like(b)], axis=1)
+    np.minimum(b, np.pi, out=b)
+    np.cos(b, out=out[:, 0])
+    np.sin(b, out=out[:, 1])
+    out[:, 2] = b
+    return out
 
 
 def cone_cap_overlap(cones: np.ndarray, cap_axes: np.ndarray, bins: np.ndarray) -> np.ndarray:
@@ -89,30 +93,103 @@ def cone_cap_overlap(cones: np.ndarray, cap_axes: np.ndarray, bins: np.ndarray) 
     return ok & (g >= 0)
 
 
-def coarse_lists(cones: np.ndarray, cap_axes: np.ndarray, bins: np.ndarray, chunk_elems: int = 1 << 23):
+#: multiply-adds per block of the coarse test's float32 products: OpenBLAS runs a product of at most
+#: 4 x 65536 of them on the calling thread; a larger one wakes its worker threads, which on a loaded
+#: 2-core machine wait for a core (10-15 ms per product measured, against 1 ms for the whole test)
+BLOCK_MNK = 1 << 18
+BLOCK_TILES = 64
+
+
+def coarse_lists(cones: np.ndarray, cap_axes: np.ndarray, bins: np.ndarray, threads=None):
     """Ordered per-tile primitive lists: ``(offsets (T + 1,) int32, indices (N,) int32)``; tile ``t``
     holds ``indices[offsets[t]:offsets[t + 1]]`` in increasing primitive order.
 
-    Vectorised over (tile, primitive) pairs in float32 with a conservative slack (1e-5 on the cosine),
-    in chunks of tiles so that the pairs come out grouped by tile and ordered by primitive.
+    The test, per (tile, primitive) pair in float32 with a conservative slack (1e-5 on the cosine):
+    ``d - cos g cos b + sin g sin b >= -1e-5`` (``d = axis . cap axis``, float32 matrix products) or
+    ``g + b >= pi``, for tiles with ``g >= 0``. Per tile, a prefilter drops the primitives that
+    provably fail it (:func:`_lower_bounds`) and the float32 test runs on the others only, so that the
+    lists are exactly those of the test on every pair.
+
+    The pairs go in blocks of tiles x primitives (:data:`BLOCK_MNK`) on worker threads (``threads`` as
+    in :func:`toolkit.projection.maps.run_chunks`). The products do not depend on the blocks (checked
+    bit for bit with OpenBLAS) except that a block of a single row or column goes through a matrix-
+    vector product, which rounds differently: no block has one unless the whole set has.
     """
+    from toolkit.projection.maps import run_chunks
+
     T, P = len(cones), len(cap_axes)
     if P == 0 or T == 0:
         return np.zeros(T + 1, np.int32), np.zeros(0, np.int32)
     ax = np.ascontiguousarray(cap_axes, dtype=np.float32)
-    cb, sb, ab = (np.asarray(bins[:, k], dtype=np.float32) for k in range(3))
-    counts, idx = [], []
-    step = max(1, chunk_elems // P)
-    for t0 in range(0, T, step):
-        c = cones[t0:t0 + step]
-        g = c[:, 0, 3].astype(np.float32)[:, None]
-        d = c[:, 0, :3].astype(np.float32) @ ax.T
-        d -= c[:, 1, 0].astype(np.float32)[:, None] * cb
-        d += c[:, 1, 1].astype(np.float32)[:, None] * sb
-        ok = (d >= -1e-5) | (g + ab >= np.float32(np.pi))
-        ok &= g >= 0
-        counts.append(ok.sum(axis=1))
-        idx.append(np.nonzero(ok)[1].astype(np.int32))
-    counts = np.concatenate(counts)
-    offsets = np.concatenate([[0], np.cumsum(counts)]).astype(np.int32)
-    return offsets, np.concatenate(idx)
+    cb, sb, ab = (np.ascontiguousarray(bins[:, k], dtype=np.float32) for k in range(3))
+    g = cones[:, 0, 3].astype(np.float32)
+    cg, sg = cones[:, 1, 0].astype(np.float32), cones[:, 1, 1].astype(np.float32)
+    axes = cones[:, 0, :3].astype(np.float32)
+    pi = np.float32(np.pi)
+    # per tile: the prefilter's bound; +inf for a tile without valid pixels (g < 0 or NaN: no pair
+    # passes); "full" for a tile where a pair may pass by g + b >= pi (or a bound is not finite): its
+    # whole row goes to the float32 test
+    lower = _lower_bounds(axes, cg, sg, ax, cb, sb)
+    live = g >= 0
+    full = live & ~((g + ab.max() < pi) & np.isfinite(lower))
+    lower = np.where(live, lower, np.inf)
+    lower32 = lower.astype(np.float32)
+    lower32 = np.where(lower32 > lower, np.nextafter(lower32, np.float32(-np.inf)), lower32)  # round down
+    tile_blocks = _blocks(T, BLOCK_TILES)
+    prim_size = max(2, BLOCK_MNK // (3 * max(t1 - t0 for t0, t1 in tile_blocks)))
+    blocks = [(tb, pb) for tb in tile_blocks for pb in _blocks(P, prim_size)]
+    found = [None] * len(blocks)
+
+    def test(i0, i1):
+        for i in range(i0, i1):
+            (t0, t1), (p0, p1) = blocks[i]
+            d = axes[t0:t1] @ ax[p0:p1].T
+            cand = d >= lower32[t0:t1, None]
+            cand[full[t0:t1]] = True
+            flat = np.flatnonzero(cand)  # by tile, then by primitive
+            t, p = np.divmod(flat, p1 - p0)
+            t += t0
+            p += p0
+            # the float32 test on the candidates: the expressions (and roundings) of the test on every pair
+            r = d.reshape(-1)[flat] - cg[t] * cb[p]
+            r += sg[t] * sb[p]
+            ok = (r >= -1e-5) | (g[t] + ab[p] >= pi)
+            found[i] = (t[ok], p[ok])
+
+    run_chunks(len(blocks), -(-len(blocks) // 2), test, threads=threads)
+    tiles = np.concatenate([f[0] for f in found])
+    prims = np.concatenate([f[1] for f in found]).astype(np.int32)
+    # blocks of one tile range come primitive block by primitive block: a stable sort by tile puts
+    # every tile's primitives in increasing order
+    order = np.argsort(tiles.astype(np.int16 if T < 1 << 15 else np.int64), kind="stable")
+    offsets = np.zeros(T + 1, np.int32)
+    offsets[1:] = np.cumsum(np.bincount(tiles, minlength=T))
+    return offsets, prims[order]
+
+
+def _blocks(n: int, size: int) -> list[tuple[int, int]]:
+    """``[i0, i1)`` blocks of ``size`` covering ``range(n)``; a last block of one is merged into the one
+    before it."""
+    starts = list(range(0, n, size))
+    if len(starts) > 1 and n - starts[-1] == 1:
+        starts.pop()
+    return [(i0, starts[k + 1] if k + 1 < len(starts) else n) for k, i0 in enumerate(starts)]
+
+
+def _lower_bounds(axes, cg, sg, ax, cb, sb) -> np.ndarray:
+    """Per tile ``(T,) float64``: a value below which a row's axis dot product ``d`` fails the float32
+    test ``fl(fl(d - fl(cos g cos b)) + fl(sin g sin b)) >= -1e-5`` for every primitive.
+
+    ``cos g cos b - sin g sin b`` is bounded below over the primitives by the extremes of ``cos b`` and
+    ``sin b`` (interval products, exact in float64 for float32 factors); the test's four float32
+    roundings move the sum by at most ``2^-24`` of the magnitudes each (``<= 4.2e-7`` for unit
+    vectors), far inside the extra ``1e-6 (1 + D)`` (``D`` bounds every magnitude involved).
+    """
+    cg, sg = cg.astype(np.float64), sg.astype(np.float64)
+    cb_lo, cb_hi = float(cb.min()), float(cb.max())
+    sb_lo, sb_hi = float(sb.min()), float(sb.max())
+    lo = np.minimum(cg * cb_lo, cg * cb_hi) - np.maximum(sg * sb_lo, sg * sb_hi)
+    ax_len = np.sqrt(3.0) * float(np.abs(ax).max())  # bounds every |cap axis|
+    D = (np.linalg.norm(axes.astype(np.float64), axis=1) * ax_len + np.abs(cg) * max(abs(cb_lo), abs(cb_hi))
+         + np.abs(sg) * max(abs(sb_lo), abs(sb_hi)))
+    return lo - 1e-5 - 1e-6 * (1.0 + D)

@@ -153,25 +153,25 @@ def _columns(v: np.ndarray) -> tuple:
     return tuple(np.ascontiguousarray(v[:, k], dtype=np.float64) for k in range(3))
 
 
-#: rows per chunk of the threaded per-triangle setup; smaller inputs run in one chunk (the threads'
-#: start-up costs more than they save)
-CHUNK_ROWS = 1 << 14
+#: rows per chunk of the per-triangle setup: small enough that a chunk's temporaries stay in the CPU
+#: caches, large enough that numpy's per-call overhead is small
+CHUNK_ROWS = 1 << 13
 
 
 def _chunked(count: int, fn, threads=None) -> None:
-    """``fn(i0, i1)`` over ``range(count)``, split into one chunk per worker thread when it is large.
+    """``fn(i0, i1)`` over ``range(count)`` in chunks of :data:`CHUNK_ROWS`, on worker threads.
 
-    numpy releases the GIL inside its loops, so the column arithmetic of two chunks runs on two cores.
-    Each row's arithmetic does not depend on the chunking: the results are the same for any split.
+    numpy releases the GIL inside its loops, so the column arithmetic of two chunks runs on two cores
+    (:func:`toolkit.projection.maps.run_chunks`; ``threads`` as there). Each row's arithmetic does
+    not depend on the chunking: the results are the same for any split.
     """
-    from toolkit.projection.maps import run_chunks, thread_count
+    from toolkit.projection.maps import run_chunks
 
-    n = thread_count(threads)
-    if n == 1 or count < 2 * CHUNK_ROWS:
+    if count <= CHUNK_ROWS:
         if count:
             fn(0, count)
         return
-    run_chunks(count, -(-count // n), fn, threads=n)
+    run_chunks(count, CHUNK_ROWS, fn, threads=threads)
 
 
 def miter_cap(a_hat: tuple, b_hat: tuple, c_hat: tuple) -> tuple[tuple, tuple, np.ndarray, np.ndarray]:
@@ -269,12 +269,42 @@ def _centroid_distance(A, B, C) -> np.ndarray:
     return _length(tuple(((A[k] + B[k]) + C[k]) / 3.0 for k in range(3)))
 
 
+def _vertex_table(rel: np.ndarray) -> np.ndarray:
+    """Per vertex, once (not per corner): ``(V, 8) float64`` rows ``(x, y, z, |V|, V^, |V| > 0)`` of the
+    eye-relative ``rel (V, 3)``; one 64-byte row per vertex, so that a corner is gathered in one take."""
+    v = _columns(rel)
+    v_hat, lv = _cunit(v)
+    table = np.empty((len(rel), 8))
+    for k in range(3):
+        table[:, k], table[:, 4 + k] = v[k], v_hat[k]
+    table[:, 3] = lv
+    table[:, 7] = lv > 0
+    return table
+
+
+def _corner(table: np.ndarray, idx: np.ndarray) -> tuple[tuple, np.ndarray, tuple, np.ndarray]:
+    """The corners ``idx (n,)`` of :func:`_vertex_table`: ``(V, |V|, V^, |V| > 0)`` as column views."""
+    g = np.take(table, idx, axis=0)
+    return (g[:, 0], g[:, 1], g[:, 2]), g[:, 3], (g[:, 4], g[:, 5], g[:, 6]), g[:, 7] > 0
+
+
+def _front_to_back(key: np.ndarray) -> np.ndarray:
+    """``np.argsort(key, kind="stable")``: the SIMD quicksort where the keys are distinct (then every
+    sort gives the same order), the stable sort where some are equal (ties in input order)."""
+    order = np.argsort(key)
+    sk = key[order]
+    if len(sk) > 1 and not np.all(sk[1:] > sk[:-1]):  # a tie (or a NaN)
+        order = np.argsort(key, kind="stable")
+    return order
+
+
 def _setup_mesh(rel: np.ndarray, faces: np.ndarray, *, cull_back: bool, sort: bool, threads=None):
     """The triangle setup of one mesh: eye-relative ``rel (V, 3) float64`` vertices, ``faces (F, 3) int``.
 
-    Per vertex (once, not per corner): the columns, ``|V|`` and ``V^``. Per face (threaded chunks):
-    winding and culling. Per kept face: the sort key, then (``sort``: in front-to-back order, so that
-    the output rows need no reordering) every geometric field, in threaded chunks.
+    Per vertex (once, not per corner): ``|V|`` and ``V^`` (:func:`_vertex_table`). Per face: winding
+    and culling. Per kept face: the sort key, then (``sort``: in front-to-back order, so that the output
+    rows need no reordering) every geometric field. The three passes run in chunks of
+    :data:`CHUNK_ROWS` rows (their temporaries stay in the CPU caches) on worker threads.
 
     Returns ``(fields, kept, fk, flipped)``: ``fields`` as in :func:`setup_triangles`, one row per kept
     face in output order; ``kept (P,) int64`` their face indices; ``fk (P, 3) int64`` their vertex
@@ -282,21 +312,20 @@ def _setup_mesh(rel: np.ndarray, faces: np.ndarray, *, cull_back: bool, sort: bo
     """
     faces = np.asarray(faces, dtype=np.int64)
     F = len(faces)
-    V = _columns(rel)
-    V_hat, lv = _cunit(V)
-    v_ok = lv > 0
-    cols = tuple(np.ascontiguousarray(faces[:, k]) for k in range(3))
+    table = _vertex_table(rel)
+    check_v = not table[:, 7].all()
     keep = np.empty(F, bool)
     flipped = np.empty(F, bool)
-    check_v = not v_ok.all()
 
     def orient(i0, i1):
-        ia, ib, ic = (c[i0:i1] for c in cols)
-        det_hat = _dot(tuple(h[ia] for h in V_hat), _ccross(tuple(h[ib] for h in V_hat), tuple(h[ic] for h in V_hat)))
+        _, _, a_hat, a_ok = _corner(table, faces[i0:i1, 0])
+        _, _, b_hat, b_ok = _corner(table, faces[i0:i1, 1])
+        _, _, c_hat, c_ok = _corner(table, faces[i0:i1, 2])
+        det_hat = _dot(a_hat, _ccross(b_hat, c_hat))
         fl = det_hat < 0
         kp = np.abs(det_hat) > DET_EPS
         if check_v:
-            kp &= v_ok[ia] & v_ok[ib] & v_ok[ic]
+            kp &= a_ok & b_ok & c_ok
         if cull_back:
             # Outward normals follow the stored winding, N = (B - A) x (C - A) (trimesh / OpenGL CCW).
             # N faces the eye when N . (eye - A) = -det[A, B, C] > 0, so the front faces are the ones
@@ -307,32 +336,29 @@ def _setup_mesh(rel: np.ndarray, faces: np.ndarray, *, cull_back: bool, sort: bo
     _chunked(F, orient, threads)
     # everything below runs on the triangles kept so far (culling first halves a closed mesh's work)
     kept = np.flatnonzero(keep)
-    fk = faces[kept]
+    fk = np.take(faces, kept, axis=0)
     fl = flipped[kept]
     if fl.any():  # every kept triangle is drawn with det > 0: B and C swapped where det < 0
-        fk[fl, 1], fk[fl, 2] = fk[fl, 2], fk[fl, 1].copy()
+        b = fk[:, 1].copy()
+        np.copyto(fk[:, 1], fk[:, 2], where=fl)
+        np.copyto(fk[:, 2], b, where=fl)
     P = len(kept)
     key = np.empty(P)
 
-    def corners(idx, arrays):
-        return tuple(tuple(a[i] for a in arrays) for i in idx)
-
     def keys(i0, i1):
-        key[i0:i1] = _centroid_distance(*corners((fk[i0:i1, 0], fk[i0:i1, 1], fk[i0:i1, 2]), V))
+        key[i0:i1] = _centroid_distance(*(_corner(table, fk[i0:i1, k])[0] for k in range(3)))
 
     _chunked(P, keys, threads)
     if sort:
         # front to back by centroid distance, ties in the mesh's face order (stable), after culling
-        order = np.argsort(key, kind="stable")
-        kept, fk, key = kept[order], fk[order], key[order]
+        order = _front_to_back(key)
+        kept, fk, key = kept[order], np.take(fk, order, axis=0), key[order]
     out = dict(cap=np.empty((P, 4)), n=np.empty((P, 3, 3)), elen=np.empty((P, 3)), det=np.empty(P),
                rmin=np.empty(P), rmax=np.empty(P), pos=np.empty((P, 3, 3)), ok=np.empty(P, bool))
 
     def rows(i0, i1):
-        idx = tuple(np.ascontiguousarray(fk[i0:i1, k]) for k in range(3))
-        A, B, C = corners(idx, V)
-        a_hat, b_hat, c_hat = corners(idx, V_hat)
-        _triangle_rows(A, B, C, a_hat, b_hat, c_hat, lv[idx[0]], lv[idx[1]], lv[idx[2]], out, slice(i0, i1))
+        (A, la, a_hat, _), (B, lb, b_hat, _), (C, lc, c_hat, _) = (_corner(table, fk[i0:i1, k]) for k in range(3))
+        _triangle_rows(A, B, C, a_hat, b_hat, c_hat, la, lb, lc, out, slice(i0, i1))
 
     _chunked(P, rows, threads)
     out["key"] = key
@@ -437,6 +463,38 @@ def internal_edges(faces: np.ndarray, vertices: np.ndarray, *, return_folds: boo
 
 _TOPOLOGY_CACHE: dict = {}
 _TOPOLOGY_CACHE_SIZE = 8
+# (id(faces), id(vertices)) -> (copies of both, content key): the same arrays frame after frame are
+# compared with the copies (exact, about 0.5 ms at 100k faces) instead of being hashed again (4-8 ms)
+_TOPOLOGY_BY_ID: dict = {}
+
+
+def _topology(faces: np.ndarray, vertices: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`edge_topology` plus ``code (3 F,) int64``: ``2 mate_face + same`` per stored edge, -2 where
+    the edge has no mate (what :func:`_edge_columns` reads per frame)."""
+    import hashlib
+
+    ident = (id(faces), id(vertices))
+    seen = _TOPOLOGY_BY_ID.get(ident)
+    if seen is not None:
+        f0, v0, key = seen
+        if (f0.shape == np.shape(faces) and v0.shape == np.shape(vertices) and np.array_equal(f0, faces)
+                and np.array_equal(v0, vertices) and key in _TOPOLOGY_CACHE):
+            return _TOPOLOGY_CACHE[key]
+    faces_c = np.ascontiguousarray(faces, dtype=np.int64)
+    vertices_c = np.ascontiguousarray(vertices, dtype=np.float64)
+    key = (faces_c.shape, vertices_c.shape, hashlib.blake2b(faces_c.data, digest_size=16).digest(),
+           hashlib.blake2b(vertices_c.data, digest_size=16).digest())
+    hit = _TOPOLOGY_CACHE.get(key)
+    if hit is None:
+        mate, same = _mesh_topology(faces_c, vertices_c)
+        code = np.where(mate >= 0, 2 * (mate // 3) + same, -2)
+        if len(_TOPOLOGY_CACHE) >= _TOPOLOGY_CACHE_SIZE:
+            _TOPOLOGY_CACHE.pop(next(iter(_TOPOLOGY_CACHE)))
+        hit = _TOPOLOGY_CACHE[key] = (mate, same, code)
+    if len(_TOPOLOGY_BY_ID) >= _TOPOLOGY_CACHE_SIZE:
+        _TOPOLOGY_BY_ID.pop(next(iter(_TOPOLOGY_BY_ID)))
+    _TOPOLOGY_BY_ID[ident] = (faces_c.copy(), vertices_c.copy(), key)
+    return hit
 
 
 def edge_topology(faces: np.ndarray, vertices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -447,15 +505,10 @@ def edge_topology(faces: np.ndarray, vertices: np.ndarray) -> tuple[np.ndarray, 
     coordinates), or -1 for a border, a non-manifold (three or more faces) or a degenerate edge; and
     ``same (3 F,) bool``: the two run in the same direction (an inconsistently wound neighbour).
     """
-    import hashlib
+    return _topology(faces, vertices)[:2]
 
-    faces = np.ascontiguousarray(faces, dtype=np.int64)
-    vertices = np.ascontiguousarray(vertices, dtype=np.float64)
-    key = (faces.shape, vertices.shape, hashlib.blake2b(faces.data, digest_size=16).digest(),
-           hashlib.blake2b(vertices.data, digest_size=16).digest())
-    hit = _TOPOLOGY_CACHE.get(key)
-    if hit is not None:
-        return hit
+
+def _mesh_topology(faces: np.ndarray, vertices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     F = len(faces)
     mate = np.full(3 * F, -1, np.int64)
     same = np.zeros(3 * F, bool)
@@ -475,14 +528,32 @@ def edge_topology(faces: np.ndarray, vertices: np.ndarray) -> tuple[np.ndarray, 
         a, b = order[i], order[i + 1]
         mate[a], mate[b] = b, a
         same[a] = same[b] = (u[a] < v[a]) == (u[b] < v[b])
-    if len(_TOPOLOGY_CACHE) >= _TOPOLOGY_CACHE_SIZE:
-        _TOPOLOGY_CACHE.pop(next(iter(_TOPOLOGY_CACHE)))
-    _TOPOLOGY_CACHE[key] = (mate, same)
     return mate, same
 
 
-# slot k of a face drawn with B and C swapped is its stored edge _FLIP_SLOT[k], run backwards
-_FLIP_SLOT = np.array([2, 1, 0])
+def _edge_columns(code: np.ndarray, kept: np.ndarray, flipped: np.ndarray, n_faces: int):
+    """Per drawn slot ``k``: ``(inner_k, far_k)`` ``(P,) bool`` (see :func:`edge_flags`), from the
+    ``code`` of :func:`_topology`.
+
+    Slot ``k`` of a face drawn with B and C swapped is its stored edge ``2 - k``, run backwards. One
+    table per frame, ``2 rank + flipped`` per kept face (-1: not drawn, also at index -1 for "no mate"),
+    gives the mate's drawing rank and orientation in one gather.
+    """
+    P = len(kept)
+    drawn = np.full(n_faces + 1, -1, np.int64)
+    rank = np.arange(P)
+    drawn[kept] = 2 * rank + flipped
+    fl = flipped.astype(np.int64)
+    out = []
+    for k in range(3):
+        m = code[3 * kept + (k + fl * (2 - 2 * k))]
+        d = drawn[m >> 1]  # the mate's 2 rank + flipped; -1: no mate, or the mate is not drawn
+        has = d >= 0
+        cur_same = ((m ^ d ^ fl) & 1).astype(bool)  # same run direction as drawn: a fold
+        pair = has & ~cur_same
+        fold_far = has & cur_same & ((d >> 1) < rank)  # the mate is drawn first: it is nearer
+        out.append((pair | fold_far, fold_far))
+    return out
 
 
 def edge_flags(mate: np.ndarray, same: np.ndarray, kept: np.ndarray, flipped: np.ndarray, n_faces: int):
@@ -493,20 +564,23 @@ def edge_flags(mate: np.ndarray, same: np.ndarray, kept: np.ndarray, flipped: np
     inner where the edge is not ramped (shared with a kept face seen side by side, or the farther face
     of a fold), far where the face is the farther one of a fold.
     """
-    P = len(kept)
-    pos = np.full(n_faces, -1, np.int64)
-    pos[kept] = np.arange(P)
-    fl_all = np.zeros(n_faces, bool)
-    fl_all[kept] = flipped
-    slot = np.where(flipped[:, None], _FLIP_SLOT[None, :], np.arange(3)[None, :])  # (P, 3) stored edge
-    e = 3 * kept[:, None] + slot
-    m = mate[e]
-    g = np.where(m >= 0, m // 3, 0)
-    has = (m >= 0) & (pos[g] >= 0)
-    cur_same = same[e] ^ flipped[:, None] ^ fl_all[g]
-    pair = has & ~cur_same
-    fold_far = has & cur_same & (pos[g] < np.arange(P)[:, None])  # the mate is drawn first: it is nearer
-    return pair | fold_far, fold_far
+    code = np.where(mate >= 0, 2 * (mate // 3) + same, -2)
+    cols = _edge_columns(code, np.asarray(kept, dtype=np.int64), np.asarray(flipped, dtype=bool), n_faces)
+    return np.stack([c[0] for c in cols], axis=1), np.stack([c[1] for c in cols], axis=1)
+
+
+def _soft_bits(code: np.ndarray, kept: np.ndarray, flipped: np.ndarray, n_faces: int) -> np.ndarray:
+    """``soft (P,) int64`` (see :class:`Primitives`): bit ``k`` for a ramped slot, ``k + 3`` for a far fold."""
+    soft = np.full(len(kept), SOFT_ALL, np.int64)
+    for k, (inner, far) in enumerate(_edge_columns(code, kept, flipped, n_faces)):
+        soft -= inner.astype(np.int64) << k
+        soft += far.astype(np.int64) << (k + 3)
+    return soft
+
+
+def _take_rows(a: np.ndarray, idx: np.ndarray) -> np.ndarray:
+    """``a[idx]`` for ``a (V, k)`` and ``idx (P, 3) int``: ``(P, 3, k)`` (one take, faster than fancy indexing)."""
+    return np.take(a, idx.reshape(-1), axis=0).reshape(*idx.shape, a.shape[1])
 
 
 def _face_normals(pos):
@@ -549,19 +623,19 @@ def build_primitives(scene, eye, *, cull_back: bool = False, by_kind: bool = Fal
         row = _empty(P)
         row.update(fields)
         row["kind"][:] = TRI
-        mate, same = edge_topology(mesh.faces, mesh.vertices)
-        inner, far = edge_flags(mate, same, kept_idx, flipped_k, len(mesh.faces))
-        row["soft"] = (SOFT_ALL - (inner.astype(np.int64) * np.array([1, 2, 4])).sum(axis=1)
-                       + (far.astype(np.int64) * np.array([8, 16, 32])).sum(axis=1))
+        row["soft"] = _soft_bits(_topology(mesh.faces, mesh.vertices)[2], kept_idx, flipped_k, len(f))
         row["material"][:] = mesh.material
         base = np.asarray(mat.color, dtype=np.float64)
-        vcol = mesh.colors if mesh.colors is not None else np.ones((len(mesh.vertices), 3))
-        col = vcol[fk] * base
+        if mesh.colors is not None:
+            col = _take_rows(mesh.colors, fk)
+            col *= base
+        else:
+            col = np.broadcast_to(base, (P, 3, 3)).copy()  # white vertices: 1 * base
         flags = 0
         if mat.shading != "unlit":
-            world = mesh.vertices[fk]
+            world = _take_rows(mesh.vertices, fk)
             fn = _face_normals(world)
-            vn = mesh.normals[fk] if mesh.normals is not None else np.repeat(fn[:, None], 3, 1)
+            vn = _take_rows(mesh.normals, fk) if mesh.normals is not None else np.repeat(fn[:, None], 3, 1)
             if mat.shading == "flat":
                 cen = world.mean(axis=1)
                 lit = shade(col.mean(axis=1), fn, cen, eye, mat, scene.lights, scene.ambient)
@@ -574,12 +648,12 @@ def build_primitives(scene, eye, *, cull_back: bool = False, by_kind: bool = Fal
                 flags |= FLAG_NORMAL
                 row["normal"] = vn
         if mesh.uvs is not None and (mat.texture is not None or mat.bump is not None):
-            row["uv"] = mesh.uvs[fk]
+            row["uv"] = _take_rows(mesh.uvs, fk)
             if mat.texture is not None:
                 flags |= FLAG_TEXTURE
             if mat.bump is not None and flags & FLAG_NORMAL:
                 flags |= FLAG_BUMP
-                row["tangent"] = _tangents(mesh.vertices[fk], mesh.uvs[fk])
+                row["tangent"] = _tangents(world, row["uv"])  # FLAG_NORMAL: lit, world is set
         row["color"] = col
         row["flags"][:] = flags
         parts.append(Primitives(**row))
