@@ -108,12 +108,16 @@ def _unit(v):
     return v / np.where(n > 0, n, 1.0)[..., None], n
 
 
-def _empty(P: int) -> dict:
-    return dict(kind=np.zeros(P, np.int64), cap=np.zeros((P, 4)), n=np.zeros((P, 3, 3)), elen=np.zeros((P, 3)),
-                det=np.zeros(P), rmin=np.zeros(P), rmax=np.zeros(P), pos=np.zeros((P, 3, 3)),
-                radius=np.zeros(P), width=np.zeros(P), color=np.zeros((P, 3, 3)), normal=np.zeros((P, 3, 3)),
-                uv=np.zeros((P, 3, 2)), tangent=np.zeros((P, 2, 3)), material=np.zeros(P, np.int64),
-                flags=np.zeros(P, np.int64), key=np.zeros(P), soft=np.full(P, SOFT_ALL, np.int64))
+def _empty(P: int, **given) -> dict:
+    """The fields of ``P`` primitives: ``given`` arrays, zeros for the others (soft: all ramped)."""
+    make = dict(kind=lambda: np.zeros(P, np.int64), cap=lambda: np.zeros((P, 4)), n=lambda: np.zeros((P, 3, 3)),
+                elen=lambda: np.zeros((P, 3)), det=lambda: np.zeros(P), rmin=lambda: np.zeros(P),
+                rmax=lambda: np.zeros(P), pos=lambda: np.zeros((P, 3, 3)), radius=lambda: np.zeros(P),
+                width=lambda: np.zeros(P), color=lambda: np.zeros((P, 3, 3)), normal=lambda: np.zeros((P, 3, 3)),
+                uv=lambda: np.zeros((P, 3, 2)), tangent=lambda: np.zeros((P, 2, 3)),
+                material=lambda: np.zeros(P, np.int64), flags=lambda: np.zeros(P, np.int64),
+                key=lambda: np.zeros(P), soft=lambda: np.full(P, SOFT_ALL, np.int64))
+    return {k: given[k] if k in given else f() for k, f in make.items()}
 
 
 # --- column math ------------------------------------------------------------------------------------
@@ -155,7 +159,7 @@ def _columns(v: np.ndarray) -> tuple:
 
 #: rows per chunk of the per-triangle setup: small enough that a chunk's temporaries stay in the CPU
 #: caches, large enough that numpy's per-call overhead is small
-CHUNK_ROWS = 1 << 13
+CHUNK_ROWS = 1 << 12
 
 
 def _chunked(count: int, fn, threads=None) -> None:
@@ -269,23 +273,24 @@ def _centroid_distance(A, B, C) -> np.ndarray:
     return _length(tuple(((A[k] + B[k]) + C[k]) / 3.0 for k in range(3)))
 
 
-def _vertex_table(rel: np.ndarray) -> np.ndarray:
-    """Per vertex, once (not per corner): ``(V, 8) float64`` rows ``(x, y, z, |V|, V^, |V| > 0)`` of the
-    eye-relative ``rel (V, 3)``; one 64-byte row per vertex, so that a corner is gathered in one take."""
+def _vertex_tables(rel: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Per vertex, once (not per corner), of the eye-relative ``rel (V, 3)``: ``(V, 4) float64`` rows
+    ``(x, y, z, |V|)`` and ``(V^, |V| > 0)``. Rows of 32 bytes: numpy gathers them 4 times faster than
+    64-byte rows (and than 3 separate columns)."""
     v = _columns(rel)
     v_hat, lv = _cunit(v)
-    table = np.empty((len(rel), 8))
+    pos, hat = np.empty((len(rel), 4)), np.empty((len(rel), 4))
     for k in range(3):
-        table[:, k], table[:, 4 + k] = v[k], v_hat[k]
-    table[:, 3] = lv
-    table[:, 7] = lv > 0
-    return table
+        pos[:, k], hat[:, k] = v[k], v_hat[k]
+    pos[:, 3] = lv
+    hat[:, 3] = lv > 0
+    return pos, hat
 
 
-def _corner(table: np.ndarray, idx: np.ndarray) -> tuple[tuple, np.ndarray, tuple, np.ndarray]:
-    """The corners ``idx (n,)`` of :func:`_vertex_table`: ``(V, |V|, V^, |V| > 0)`` as column views."""
+def _corner(table: np.ndarray, idx: np.ndarray) -> tuple[tuple, np.ndarray]:
+    """Rows ``idx (n,)`` of a table of :func:`_vertex_tables`: ``((x, y, z), w)`` column views."""
     g = np.take(table, idx, axis=0)
-    return (g[:, 0], g[:, 1], g[:, 2]), g[:, 3], (g[:, 4], g[:, 5], g[:, 6]), g[:, 7] > 0
+    return (g[:, 0], g[:, 1], g[:, 2]), g[:, 3]
 
 
 def _front_to_back(key: np.ndarray) -> np.ndarray:
@@ -301,7 +306,7 @@ def _front_to_back(key: np.ndarray) -> np.ndarray:
 def _setup_mesh(rel: np.ndarray, faces: np.ndarray, *, cull_back: bool, sort: bool, threads=None):
     """The triangle setup of one mesh: eye-relative ``rel (V, 3) float64`` vertices, ``faces (F, 3) int``.
 
-    Per vertex (once, not per corner): ``|V|`` and ``V^`` (:func:`_vertex_table`). Per face: winding
+    Per vertex (once, not per corner): ``|V|`` and ``V^`` (:func:`_vertex_tables`). Per face: winding
     and culling. Per kept face: the sort key, then (``sort``: in front-to-back order, so that the output
     rows need no reordering) every geometric field. The three passes run in chunks of
     :data:`CHUNK_ROWS` rows (their temporaries stay in the CPU caches) on worker threads.
@@ -312,20 +317,18 @@ def _setup_mesh(rel: np.ndarray, faces: np.ndarray, *, cull_back: bool, sort: bo
     """
     faces = np.asarray(faces, dtype=np.int64)
     F = len(faces)
-    table = _vertex_table(rel)
-    check_v = not table[:, 7].all()
+    vpos, vhat = _vertex_tables(rel)
+    check_v = not vhat[:, 3].all()
     keep = np.empty(F, bool)
     flipped = np.empty(F, bool)
 
     def orient(i0, i1):
-        _, _, a_hat, a_ok = _corner(table, faces[i0:i1, 0])
-        _, _, b_hat, b_ok = _corner(table, faces[i0:i1, 1])
-        _, _, c_hat, c_ok = _corner(table, faces[i0:i1, 2])
+        (a_hat, a_ok), (b_hat, b_ok), (c_hat, c_ok) = (_corner(vhat, faces[i0:i1, k]) for k in range(3))
         det_hat = _dot(a_hat, _ccross(b_hat, c_hat))
         fl = det_hat < 0
         kp = np.abs(det_hat) > DET_EPS
         if check_v:
-            kp &= a_ok & b_ok & c_ok
+            kp &= (a_ok > 0) & (b_ok > 0) & (c_ok > 0)
         if cull_back:
             # Outward normals follow the stored winding, N = (B - A) x (C - A) (trimesh / OpenGL CCW).
             # N faces the eye when N . (eye - A) = -det[A, B, C] > 0, so the front faces are the ones
@@ -346,7 +349,7 @@ def _setup_mesh(rel: np.ndarray, faces: np.ndarray, *, cull_back: bool, sort: bo
     key = np.empty(P)
 
     def keys(i0, i1):
-        key[i0:i1] = _centroid_distance(*(_corner(table, fk[i0:i1, k])[0] for k in range(3)))
+        key[i0:i1] = _centroid_distance(*(_corner(vpos, fk[i0:i1, k])[0] for k in range(3)))
 
     _chunked(P, keys, threads)
     if sort:
@@ -357,7 +360,9 @@ def _setup_mesh(rel: np.ndarray, faces: np.ndarray, *, cull_back: bool, sort: bo
                rmin=np.empty(P), rmax=np.empty(P), pos=np.empty((P, 3, 3)), ok=np.empty(P, bool))
 
     def rows(i0, i1):
-        (A, la, a_hat, _), (B, lb, b_hat, _), (C, lc, c_hat, _) = (_corner(table, fk[i0:i1, k]) for k in range(3))
+        idx = [fk[i0:i1, k] for k in range(3)]
+        (A, la), (B, lb), (C, lc) = (_corner(vpos, i) for i in idx)
+        a_hat, b_hat, c_hat = (_corner(vhat, i)[0] for i in idx)
         _triangle_rows(A, B, C, a_hat, b_hat, c_hat, la, lb, lc, out, slice(i0, i1))
 
     _chunked(P, rows, threads)
@@ -531,27 +536,35 @@ def _mesh_topology(faces: np.ndarray, vertices: np.ndarray) -> tuple[np.ndarray,
     return mate, same
 
 
-def _edge_columns(code: np.ndarray, kept: np.ndarray, flipped: np.ndarray, n_faces: int):
-    """Per drawn slot ``k``: ``(inner_k, far_k)`` ``(P,) bool`` (see :func:`edge_flags`), from the
-    ``code`` of :func:`_topology`.
-
-    Slot ``k`` of a face drawn with B and C swapped is its stored edge ``2 - k``, run backwards. One
-    table per frame, ``2 rank + flipped`` per kept face (-1: not drawn, also at index -1 for "no mate"),
-    gives the mate's drawing rank and orientation in one gather.
-    """
-    P = len(kept)
+def _drawn_table(kept: np.ndarray, flipped: np.ndarray, n_faces: int) -> np.ndarray:
+    """``(n_faces + 1,) int64``: ``2 rank + flipped`` of each drawn face, -1 for the others and at index
+    -1 (where :func:`_edge_columns` looks up "no mate")."""
     drawn = np.full(n_faces + 1, -1, np.int64)
-    rank = np.arange(P)
-    drawn[kept] = 2 * rank + flipped
+    drawn[kept] = 2 * np.arange(len(kept)) + flipped
+    return drawn
+
+
+def _edge_columns(code: np.ndarray, drawn: np.ndarray, kept: np.ndarray, flipped: np.ndarray, r0: int = 0):
+    """Per drawn slot ``k``: ``(inner_k, far_k)`` ``(n,) bool`` (see :func:`edge_flags`) of the kept faces
+    ``kept (n,)`` (drawing ranks ``r0, r0 + 1, ...``), from the ``code`` of :func:`_topology` and the
+    frame's :func:`_drawn_table`, which gives a mate's drawing rank and orientation in one gather.
+
+    Slot ``k`` of a face drawn with B and C swapped is its stored edge ``2 - k``, run backwards.
+    """
     fl = flipped.astype(np.int64)
+    uniform = len(fl) == 0 or bool(fl.min() == fl.max())  # culled: every kept face is flipped
+    f0 = int(fl[0]) if len(fl) else 0
+    e0 = 3 * kept
+    rank2 = 2 * np.arange(r0, r0 + len(kept))
     out = []
     for k in range(3):
-        m = code[3 * kept + (k + fl * (2 - 2 * k))]
+        m = code[e0 + (k + f0 * (2 - 2 * k) if uniform else k + fl * (2 - 2 * k))]
         d = drawn[m >> 1]  # the mate's 2 rank + flipped; -1: no mate, or the mate is not drawn
         has = d >= 0
-        cur_same = ((m ^ d ^ fl) & 1).astype(bool)  # same run direction as drawn: a fold
+        same = (m ^ d ^ (f0 if uniform else fl)) & 1  # the same run direction as drawn: a fold
+        cur_same = same.astype(bool)
         pair = has & ~cur_same
-        fold_far = has & cur_same & ((d >> 1) < rank)  # the mate is drawn first: it is nearer
+        fold_far = has & cur_same & (d < rank2)  # the mate is drawn first: it is nearer
         out.append((pair | fold_far, fold_far))
     return out
 
@@ -565,16 +578,24 @@ def edge_flags(mate: np.ndarray, same: np.ndarray, kept: np.ndarray, flipped: np
     of a fold), far where the face is the farther one of a fold.
     """
     code = np.where(mate >= 0, 2 * (mate // 3) + same, -2)
-    cols = _edge_columns(code, np.asarray(kept, dtype=np.int64), np.asarray(flipped, dtype=bool), n_faces)
+    kept, flipped = np.asarray(kept, dtype=np.int64), np.asarray(flipped, dtype=bool)
+    cols = _edge_columns(code, _drawn_table(kept, flipped, n_faces), kept, flipped)
     return np.stack([c[0] for c in cols], axis=1), np.stack([c[1] for c in cols], axis=1)
 
 
-def _soft_bits(code: np.ndarray, kept: np.ndarray, flipped: np.ndarray, n_faces: int) -> np.ndarray:
-    """``soft (P,) int64`` (see :class:`Primitives`): bit ``k`` for a ramped slot, ``k + 3`` for a far fold."""
+def _soft_bits(code: np.ndarray, kept: np.ndarray, flipped: np.ndarray, n_faces: int, threads=None) -> np.ndarray:
+    """``soft (P,) int64`` (see :class:`Primitives`): bit ``k`` for a ramped slot, ``k + 3`` for a far
+    fold; in threaded chunks."""
+    drawn = _drawn_table(kept, flipped, n_faces)
     soft = np.full(len(kept), SOFT_ALL, np.int64)
-    for k, (inner, far) in enumerate(_edge_columns(code, kept, flipped, n_faces)):
-        soft -= inner.astype(np.int64) << k
-        soft += far.astype(np.int64) << (k + 3)
+
+    def bits(i0, i1):
+        s = soft[i0:i1]
+        for k, (inner, far) in enumerate(_edge_columns(code, drawn, kept[i0:i1], flipped[i0:i1], i0)):
+            s -= inner.astype(np.int64) << k
+            s += far.astype(np.int64) << (k + 3)
+
+    _chunked(len(kept), bits, threads)
     return soft
 
 
@@ -620,11 +641,8 @@ def build_primitives(scene, eye, *, cull_back: bool = False, by_kind: bool = Fal
         if P == 0:
             continue
         flipped_k = flipped[kept_idx]
-        row = _empty(P)
-        row.update(fields)
-        row["kind"][:] = TRI
-        row["soft"] = _soft_bits(_topology(mesh.faces, mesh.vertices)[2], kept_idx, flipped_k, len(f))
-        row["material"][:] = mesh.material
+        row = _empty(P, kind=np.full(P, TRI, np.int64), material=np.full(P, mesh.material, np.int64),
+                     soft=_soft_bits(_topology(mesh.faces, mesh.vertices)[2], kept_idx, flipped_k, len(f)), **fields)
         base = np.asarray(mat.color, dtype=np.float64)
         if mesh.colors is not None:
             col = _take_rows(mesh.colors, fk)
