@@ -37,7 +37,7 @@ from toolkit.projection.base import small_pages
 from toolkit.raster.binning import MARGIN_MITER_PX, MARGIN_PX, coarse_lists, prim_bins
 from toolkit.raster.primitives import FLAG_BUMP, FLAG_NORMAL, FLAG_TEXTURE, LINE, PARTICLE, TRI, build_primitives
 from toolkit.raster.reference import check_options
-from toolkit.raster.result import RasterResult, box_resolve
+from toolkit.raster.result import GLRasterResult, RasterResult, box_resolve
 from toolkit.shading.lighting import LIGHT_CODES, REFLECTION_CODES
 
 PRIM_NQ = 16
@@ -444,22 +444,15 @@ class Rasterizer:
             timings["readback"] = 0.0
             return RasterResult(np.zeros((0, 0, 3)), np.zeros((0, 0)), np.zeros((0, 0)), prims=prims,
                                 timings_ms=timings)
-        # one download; colour, coverage and depth are views into it (no copies)
+        # one download; colour, coverage and depth are views into it (no copies), ids and barycentrics
+        # are unpacked when first asked for
         # fresh per frame (results never alias), with 4 KB pages: a fresh 66 MB array in 2 MB pages cost
         # 90-1450 ms of page faults per 1920x1080 frame on the benchmark VM (see small_pages)
         with small_pages():
             out = np.empty((self.H, self.W, 2, 4), np.float32)
-            self.out_buf.read_into(out)
-            pid = out[..., 1, 1].astype(np.int64)
-            bary = np.empty((self.H, self.W, 3), np.float32)
-        color = out[..., 0, :3]
-        cov = out[..., 0, 3]
-        depth = out[..., 1, 0]
-        bary[..., :2] = out[..., 1, 2:4]
-        np.subtract(1.0, bary[..., 0] + bary[..., 1], out=bary[..., 2])
-        bary[pid < 0] = 0.0
-        res = RasterResult(color=color, coverage=cov, depth=depth, prim_id=pid, bary=bary, prims=prims,
-                           timings_ms=timings)
+        self.out_buf.read_into(out)
+        res = GLRasterResult(color=out[..., 0, :3], coverage=out[..., 0, 3], depth=out[..., 1, 0],
+                             fragment=out[..., 1, :], prims=prims, timings_ms=timings)
         if self.supersample > 1:
             res = box_resolve(res, self.valid, self.supersample)
         res.timings_ms["readback"] = 1e3 * (time.perf_counter() - t3)

@@ -36,6 +36,53 @@ class RasterResult:
     timings_ms: dict = dataclasses.field(default_factory=dict)
 
 
+class GLRasterResult(RasterResult):
+    """A GL frame whose ``prim_id`` and ``bary`` are unpacked from the downloaded fragment record on first
+    use (a frame that only needs colour, coverage and depth does not pay for them: about 40 ms per
+    1280x720 frame on the benchmark VM).
+
+    fragment : (H, W, 4) float32
+        ``(r, prim id, b_A, b_B)`` per pixel as ``raster.comp`` writes it (id -1: no fragment).
+    """
+
+    def __init__(self, color, coverage, depth, fragment, prims=None, timings_ms=None):
+        self._fragment = fragment
+        self._prim_id = self._bary = None
+        super().__init__(color=color, coverage=coverage, depth=depth, prims=prims, timings_ms=timings_ms or {})
+
+    def _unpack(self) -> None:
+        from toolkit.projection.base import small_pages
+
+        f = self._fragment
+        with small_pages():  # fresh arrays of several MB: 4 KB pages (see small_pages)
+            pid = f[..., 1].astype(np.int64)
+            bary = np.empty(f.shape[:-1] + (3,), np.float32)
+        bary[..., :2] = f[..., 2:4]
+        np.subtract(1.0, bary[..., 0] + bary[..., 1], out=bary[..., 2])
+        bary[pid < 0] = 0.0
+        self._prim_id, self._bary = pid, bary
+
+    @property
+    def prim_id(self):
+        if self._prim_id is None and self._fragment is not None:
+            self._unpack()
+        return self._prim_id
+
+    @prim_id.setter
+    def prim_id(self, value):
+        self._prim_id = value
+
+    @property
+    def bary(self):
+        if self._bary is None and self._fragment is not None:
+            self._unpack()
+        return self._bary
+
+    @bary.setter
+    def bary(self, value):
+        self._bary = value
+
+
 def box_resolve(res: RasterResult, sample_valid: np.ndarray, n: int) -> RasterResult:
     """Box-filter a frame rendered into a supersampled map (:func:`toolkit.raster.map_input.supersampled_map`).
 
