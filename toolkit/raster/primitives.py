@@ -129,7 +129,11 @@ def _empty(P: int, **given) -> dict:
 
 def _dot(a, b):
     """``a . b`` of column triples, summed as ``np.einsum`` sums a last axis of 3: ``(x + z) + y``."""
-    return (a[0] * b[0] + a[2] * b[2]) + a[1] * b[1]
+    r = a[0] * b[0]
+    t = a[2] * b[2]
+    r += t
+    r += np.multiply(a[1], b[1], out=t)
+    return r
 
 
 def _length(a):
@@ -138,14 +142,26 @@ def _length(a):
 
 def _ccross(a, b):
     """``a x b`` of column triples (the component formulas of ``np.cross`` and :func:`_cross`)."""
-    return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
+    x, y, z = a[1] * b[2], a[2] * b[0], a[0] * b[1]
+    t = a[2] * b[1]
+    x -= t
+    y -= np.multiply(a[0], b[2], out=t)
+    z -= np.multiply(a[1], b[0], out=t)
+    return x, y, z
 
 
-def _cunit(a):
-    """``(a / |a|, |a|)`` of a column triple (a zero vector stays zero)."""
+def _cunit(a, out_hat=None, out_len=None):
+    """``(a / |a|, |a|)`` of a column triple (a zero vector stays zero); written into the (strided)
+    views ``out_hat (x, y, z)`` and ``out_len`` when given."""
     n = _length(a)
     s = np.where(n > 0, n, 1.0)
-    return (a[0] / s, a[1] / s, a[2] / s), n
+    if out_hat is None:
+        return (a[0] / s, a[1] / s, a[2] / s), n
+    for k in range(3):
+        np.divide(a[k], s, out=out_hat[k])
+    if out_len is not None:
+        out_len[...] = n
+    return out_hat, n
 
 
 def _sub(a, b):
@@ -178,29 +194,68 @@ def _chunked(count: int, fn, threads=None) -> None:
     run_chunks(count, CHUNK_ROWS, fn, threads=threads)
 
 
-def miter_cap(a_hat: tuple, b_hat: tuple, c_hat: tuple) -> tuple[tuple, tuple, np.ndarray, np.ndarray]:
+def miter_cap(a_hat: tuple, b_hat: tuple, c_hat: tuple, cap: np.ndarray | None = None):
     """Smallest enclosing circle of three unit vectors [F (4)-(5)], on column triples ``(x, y, z)``.
 
     Returns ``S`` (the centre; ``|S|`` is the cosine of the cap's angular radius), ``S^``, ``|S|
-    (n,)`` and ``ok (n,)`` (False for collinear points, ``O_s + O_t + O_p <= 0``).
+    (n,)`` and ``ok (n,)`` (False for collinear points, ``O_s + O_t + O_p <= 0``); ``cap (n, 4)``:
+    ``(S^, |S|)`` are written there.
     """
     def sq(p, q):  # |p - q|^2, summed in order (np.sum over a last axis of 3)
-        return ((p[0] - q[0]) ** 2 + (p[1] - q[1]) ** 2) + (p[2] - q[2]) ** 2
+        r = p[0] - q[0]
+        r *= r
+        t = p[1] - q[1]
+        t *= t
+        r += t
+        np.subtract(p[2], q[2], out=t)
+        t *= t
+        r += t
+        return r
 
     a, b, c = sq(b_hat, c_hat), sq(c_hat, a_hat), sq(a_hat, b_hat)
-    os_, ot, op = a * (b + c - a), b * (c + a - b), c * (a + b - c)
-    tot = os_ + ot + op
+    os_, ot, op = b + c, c + a, a + b
+    os_ -= a
+    os_ *= a
+    ot -= b
+    ot *= b
+    op -= c
+    op *= c
+    tot = os_ + ot
+    tot += op
     ok = tot > 1e-300
     safe = np.where(ok, tot, 1.0)
-    S = tuple((os_ * a_hat[k] + ot * b_hat[k] + op * c_hat[k]) / safe for k in range(3))
+    S = []
+    for k in range(3):
+        v = os_ * a_hat[k]
+        v += np.multiply(ot, b_hat[k], out=tot)
+        v += np.multiply(op, c_hat[k], out=tot)
+        v /= safe
+        S.append(v)
     # an obtuse corner: the circle on the opposite side as diameter
     for w, p, q in ((os_, b_hat, c_hat), (ot, c_hat, a_hat), (op, a_hat, b_hat)):
         m = w <= 0
         if m.any():
-            S = tuple(np.where(m, 0.5 * (p[k] + q[k]), S[k]) for k in range(3))
-    s_hat, s_len = _cunit(S)
+            S = [np.where(m, 0.5 * (p[k] + q[k]), S[k]) for k in range(3)]
+    if cap is None:
+        s_hat, s_len = _cunit(S)
+    else:
+        s_hat, s_len = _cunit(S, (cap[:, 0], cap[:, 1], cap[:, 2]), cap[:, 3])
     ok &= s_len > 0
-    return S, s_hat, s_len, ok
+    return tuple(S), s_hat, s_len, ok
+
+
+def _segment_distance2(P: tuple, d: tuple) -> np.ndarray:
+    """Squared distance from the origin to the segment ``P + s d``, ``0 <= s <= 1``."""
+    dd = _dot(d, d)
+    s = _dot(P, d)
+    np.negative(s, out=s)
+    s /= np.where(dd > 0, dd, 1.0)
+    np.clip(s, 0.0, 1.0, out=s)
+    X = []
+    for k in range(3):
+        x = s * d[k]
+        X.append(np.add(P[k], x, out=x))
+    return _dot(X, X)
 
 
 def _eye_distance(A: tuple, B: tuple, C: tuple, plane_distance: np.ndarray) -> np.ndarray:
@@ -210,19 +265,27 @@ def _eye_distance(A: tuple, B: tuple, C: tuple, plane_distance: np.ndarray) -> n
     nn = _dot(N, N)
     nn_safe = np.where(nn > 0, nn, 1.0)
     # foot of the perpendicular from the origin, in barycentrics (u on AB, v on AC)
-    t = _dot(A, N) / nn_safe
-    F = tuple(t * N[k] - A[k] for k in range(3))  # foot minus A
-    u = _dot(_ccross(F, AC), N) / nn_safe
-    v = _dot(_ccross(AB, F), N) / nn_safe
-    inside = (nn > 0) & (u >= 0) & (v >= 0) & (u + v <= 1)
-
-    def seg(P, Q):
-        d = _sub(Q, P)
-        dd = _dot(d, d)
-        s = np.clip(-_dot(P, d) / np.where(dd > 0, dd, 1.0), 0.0, 1.0)
-        return _length(tuple(P[k] + s * d[k] for k in range(3)))
-
-    edge = np.minimum(np.minimum(seg(A, B), seg(B, C)), seg(C, A))
+    t = _dot(A, N)
+    t /= nn_safe
+    F = []
+    for k in range(3):
+        f = t * N[k]
+        F.append(np.subtract(f, A[k], out=f))  # foot minus A
+    u = _dot(_ccross(F, AC), N)
+    u /= nn_safe
+    v = _dot(_ccross(AB, F), N)
+    v /= nn_safe
+    inside = u >= 0
+    inside &= v >= 0
+    inside &= nn > 0
+    u += v
+    inside &= u <= 1
+    # the nearest edge point; sqrt is monotonic: the square root of the least squared distance is the
+    # least distance, bit for bit
+    edge = _segment_distance2(A, AB)  # B - A
+    np.minimum(edge, _segment_distance2(B, _sub(C, B)), out=edge)
+    np.minimum(edge, _segment_distance2(C, _sub(A, C)), out=edge)
+    np.sqrt(edge, out=edge)
     return np.where(inside, np.abs(plane_distance), edge)
 
 
@@ -243,29 +306,27 @@ def eye_distance_to_triangle(A, B, C, plane_distance=None) -> np.ndarray:
 def _triangle_rows(A, B, C, a_hat, b_hat, c_hat, la, lb, lc, out: dict, sl: slice) -> None:
     """The geometric rows of oriented triangles (``det > 0``) into ``out[...][sl]`` (see
     :func:`setup_triangles` for the fields); ``out["ok"]`` is False where the miter cap is degenerate."""
-    S, s_hat, s_len, ok = miter_cap(a_hat, b_hat, c_hat)
+    _, _, _, out["ok"][sl] = miter_cap(a_hat, b_hat, c_hat, out["cap"][sl])
     e = (_ccross(A, B), _ccross(B, C), _ccross(C, A))
     n, elen = out["n"][sl], out["elen"][sl]
     for i in range(3):
-        hat, elen[:, i] = _cunit(e[i])
-        for k in range(3):
-            n[:, i, k] = hat[k]
-    det = _dot(A, e[1])
-    lnp = _length(tuple((e[0][k] + e[1][k]) + e[2][k] for k in range(3)))  # |N'|, N' = sum of the e_i
-    rmax = np.maximum(np.maximum(la, lb), lc)
+        _cunit(e[i], (n[:, i, 0], n[:, i, 1], n[:, i, 2]), elen[:, i])
+    det = out["det"][sl]
+    det[...] = _dot(A, e[1])
+    Np = []
+    for k in range(3):  # N' = sum of the e_i
+        x = e[0][k] + e[1][k]
+        Np.append(np.add(x, e[2][k], out=x))
+    lnp = _length(Np)
+    rmax = np.maximum(np.maximum(la, lb), lc, out=out["rmax"][sl])
     # The nearest point of the triangle to the eye bounds every fragment's distance from below (the
     # plane distance alone does not: near a silhouette, a plane seen almost edge-on passes close to
     # the eye and an extrapolated edge-pixel depth would win the depth test).
     rmin = _eye_distance(A, B, C, det / np.where(lnp > 0, lnp, 1.0))
-    cap, pos = out["cap"][sl], out["pos"][sl]
+    np.minimum(rmin, rmax, out=out["rmin"][sl])
+    pos = out["pos"][sl]
     for k in range(3):
-        cap[:, k] = s_hat[k]
         pos[:, 0, k], pos[:, 1, k], pos[:, 2, k] = A[k], B[k], C[k]
-    cap[:, 3] = s_len
-    out["det"][sl] = det
-    out["rmin"][sl] = np.minimum(rmin, rmax)
-    out["rmax"][sl] = rmax
-    out["ok"][sl] = ok
 
 
 def _centroid_distance(A, B, C) -> np.ndarray:
