@@ -63,6 +63,9 @@ def test_coarse_lists_equal_the_test_on_every_pair(rng, monkeypatch, block, unif
     assert got[0].dtype == np.int32 and got[1].dtype == np.int32
     np.testing.assert_array_equal(got[0], want[0])
     np.testing.assert_array_equal(got[1], want[1])
+    threaded = bn.coarse_lists(cones, axes, bins, threads=2)
+    np.testing.assert_array_equal(threaded[0], want[0])
+    np.testing.assert_array_equal(threaded[1], want[1])
     counts = np.diff(want[0])
     assert counts[3] == counts[17] == 0 and counts[40] == len(axes)  # no valid pixel / a hemisphere
     assert 0 < counts[0] < len(axes) and want[0][-1] > 2 * len(cones)

@@ -40,9 +40,7 @@ def test_threaded_chunks_equal_one_chunk_bit_for_bit(cull, rng, monkeypatch):
     monkeypatch.setattr(pr, "CHUNK_ROWS", 1 << 30)
     one = _fields(build_primitives(sc, eye, cull_back=cull))
     monkeypatch.setattr(pr, "CHUNK_ROWS", 777)  # many uneven chunks on 2 threads
-    import toolkit.projection.maps as maps
-
-    monkeypatch.setattr(maps, "THREADS", 2)
+    monkeypatch.setattr(pr, "SETUP_THREADS", 2)
     many = _fields(build_primitives(sc, eye, cull_back=cull))
     assert len(one["kind"]) > 1000
     for name in one:

@@ -100,7 +100,7 @@ BLOCK_MNK = 1 << 18
 BLOCK_TILES = 64
 
 
-def coarse_lists(cones: np.ndarray, cap_axes: np.ndarray, bins: np.ndarray, threads=None):
+def coarse_lists(cones: np.ndarray, cap_axes: np.ndarray, bins: np.ndarray, threads: int = 1):
     """Ordered per-tile primitive lists: ``(offsets (T + 1,) int32, indices (N,) int32)``; tile ``t``
     holds ``indices[offsets[t]:offsets[t + 1]]`` in increasing primitive order.
 
@@ -110,8 +110,9 @@ def coarse_lists(cones: np.ndarray, cap_axes: np.ndarray, bins: np.ndarray, thre
     provably fail it (:func:`_lower_bounds`) and the float32 test runs on the others only, so that the
     lists are exactly those of the test on every pair.
 
-    The pairs go in blocks of tiles x primitives (:data:`BLOCK_MNK`) on worker threads (``threads`` as
-    in :func:`toolkit.projection.maps.run_chunks`). The products do not depend on the blocks (checked
+    The pairs go in blocks of tiles x primitives (:data:`BLOCK_MNK`), on ``threads`` worker threads (as
+    in :func:`toolkit.projection.maps.run_chunks`; one by default: two were slower on the 2-core VM,
+    7-8 against 6 ms at 47k primitives). The products do not depend on the blocks (checked
     bit for bit with OpenBLAS) except that a block of a single row or column goes through a matrix-
     vector product, which rounds differently: no block has one unless the whole set has.
     """

@@ -174,24 +174,28 @@ def _columns(v: np.ndarray) -> tuple:
 
 
 #: rows per chunk of the per-triangle setup: small enough that a chunk's temporaries stay in the CPU
-#: caches, large enough that numpy's per-call overhead is small
+#: caches (a third less time than 16k-row chunks), large enough that numpy's per-call overhead is small
 CHUNK_ROWS = 1 << 12
+#: worker threads of the setup's chunks (None: one per CPU core). One by default: on the 2-core VM two
+#: threads made the setup slower (47 against 33 ms at 100k triangles), not faster: a chunk's numpy
+#: calls last a few microseconds each, and the threads hand the GIL back and forth between them
+SETUP_THREADS = 1
 
 
 def _chunked(count: int, fn, threads=None) -> None:
-    """``fn(i0, i1)`` over ``range(count)`` in chunks of :data:`CHUNK_ROWS`, on worker threads.
+    """``fn(i0, i1)`` over ``range(count)`` in chunks of :data:`CHUNK_ROWS`, on ``threads`` worker
+    threads (default :data:`SETUP_THREADS`; 0 or None: as :func:`toolkit.projection.maps.run_chunks`).
 
-    numpy releases the GIL inside its loops, so the column arithmetic of two chunks runs on two cores
-    (:func:`toolkit.projection.maps.run_chunks`; ``threads`` as there). Each row's arithmetic does
-    not depend on the chunking: the results are the same for any split.
+    Each row's arithmetic does not depend on the chunking or the threads: the results are the same.
     """
     from toolkit.projection.maps import run_chunks
 
-    if count <= CHUNK_ROWS:
-        if count:
-            fn(0, count)
+    threads = SETUP_THREADS if threads is None else threads
+    if count <= CHUNK_ROWS or threads == 1:
+        for i0 in range(0, count, CHUNK_ROWS):
+            fn(i0, min(count, i0 + CHUNK_ROWS))
         return
-    run_chunks(count, CHUNK_ROWS, fn, threads=threads)
+    run_chunks(count, CHUNK_ROWS, fn, threads=threads or None)
 
 
 def miter_cap(a_hat: tuple, b_hat: tuple, c_hat: tuple, cap: np.ndarray | None = None):
@@ -334,17 +338,22 @@ def _centroid_distance(A, B, C) -> np.ndarray:
     return _length(tuple(((A[k] + B[k]) + C[k]) / 3.0 for k in range(3)))
 
 
-def _vertex_tables(rel: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def _vertex_tables(rel: np.ndarray, threads=None) -> tuple[np.ndarray, np.ndarray]:
     """Per vertex, once (not per corner), of the eye-relative ``rel (V, 3)``: ``(V, 4) float64`` rows
     ``(x, y, z, |V|)`` and ``(V^, |V| > 0)``. Rows of 32 bytes: numpy gathers them 4 times faster than
     64-byte rows (and than 3 separate columns)."""
-    v = _columns(rel)
-    v_hat, lv = _cunit(v)
+    rel = np.asarray(rel, dtype=np.float64)
     pos, hat = np.empty((len(rel), 4)), np.empty((len(rel), 4))
-    for k in range(3):
-        pos[:, k], hat[:, k] = v[k], v_hat[k]
-    pos[:, 3] = lv
-    hat[:, 3] = lv > 0
+
+    def fill(i0, i1):
+        v = tuple(rel[i0:i1, k] for k in range(3))
+        h = hat[i0:i1]
+        _, lv = _cunit(v, (h[:, 0], h[:, 1], h[:, 2]), pos[i0:i1, 3])
+        h[:, 3] = lv > 0
+        for k in range(3):
+            pos[i0:i1, k] = v[k]
+
+    _chunked(len(rel), fill, threads)
     return pos, hat
 
 
@@ -370,7 +379,8 @@ def _setup_mesh(rel: np.ndarray, faces: np.ndarray, *, cull_back: bool, sort: bo
     Per vertex (once, not per corner): ``|V|`` and ``V^`` (:func:`_vertex_tables`). Per face: winding
     and culling. Per kept face: the sort key, then (``sort``: in front-to-back order, so that the output
     rows need no reordering) every geometric field. The three passes run in chunks of
-    :data:`CHUNK_ROWS` rows (their temporaries stay in the CPU caches) on worker threads.
+    :data:`CHUNK_ROWS` rows (their temporaries stay in the CPU caches), on ``threads`` worker threads
+    (default :data:`SETUP_THREADS`).
 
     Returns ``(fields, kept, fk, flipped)``: ``fields`` as in :func:`setup_triangles`, one row per kept
     face in output order; ``kept (P,) int64`` their face indices; ``fk (P, 3) int64`` their vertex
@@ -378,7 +388,7 @@ def _setup_mesh(rel: np.ndarray, faces: np.ndarray, *, cull_back: bool, sort: bo
     """
     faces = np.asarray(faces, dtype=np.int64)
     F = len(faces)
-    vpos, vhat = _vertex_tables(rel)
+    vpos, vhat = _vertex_tables(rel, threads)
     check_v = not vhat[:, 3].all()
     keep = np.empty(F, bool)
     flipped = np.empty(F, bool)
@@ -441,8 +451,8 @@ def setup_triangles(A, B, C, *, cull_back: bool = False, threads=None) -> tuple[
     Returns ``(fields, keep, flipped)``: ``fields`` holds the geometric rows for the kept triangles,
     in input order: cap (P, 4), n (P, 3, 3), elen (P, 3), det, rmin, rmax (P,), pos (P, 3, 3) (A, B, C
     as drawn: B and C swapped where flipped), key (P,); ``keep (n,)`` bool; ``flipped (n,)`` bool (B
-    and C swapped). ``threads``: worker threads (default: one per CPU core; the results do not depend
-    on it).
+    and C swapped). ``threads``: worker threads (default :data:`SETUP_THREADS`; the results do not
+    depend on it).
     """
     A, B, C = (np.asarray(x, dtype=np.float64).reshape(-1, 3) for x in (A, B, C))
     n = len(A)
