@@ -338,15 +338,18 @@ def _centroid_distance(A, B, C) -> np.ndarray:
     return _length(tuple(((A[k] + B[k]) + C[k]) / 3.0 for k in range(3)))
 
 
-def _vertex_tables(rel: np.ndarray, threads=None) -> tuple[np.ndarray, np.ndarray]:
-    """Per vertex, once (not per corner), of the eye-relative ``rel (V, 3)``: ``(V, 4) float64`` rows
-    ``(x, y, z, |V|)`` and ``(V^, |V| > 0)``. Rows of 32 bytes: numpy gathers them 4 times faster than
-    64-byte rows (and than 3 separate columns)."""
-    rel = np.asarray(rel, dtype=np.float64)
+def _vertex_tables(vertices: np.ndarray, eye=None, threads=None) -> tuple[np.ndarray, np.ndarray]:
+    """Per vertex, once (not per corner), of the eye-relative ``vertices - eye`` (``(V, 3)``; ``eye``
+    None: already eye-relative): ``(V, 4) float64`` rows ``(x, y, z, |V|)`` and ``(V^, |V| > 0)``. Rows
+    of 32 bytes: numpy gathers them 4 times faster than 64-byte rows (and than 3 separate columns)."""
+    rel = np.asarray(vertices, dtype=np.float64)
     pos, hat = np.empty((len(rel), 4)), np.empty((len(rel), 4))
 
     def fill(i0, i1):
-        v = tuple(rel[i0:i1, k] for k in range(3))
+        if eye is None:
+            v = tuple(rel[i0:i1, k] for k in range(3))
+        else:  # column by column: the same float64 differences as rel - eye
+            v = tuple(rel[i0:i1, k] - eye[k] for k in range(3))
         h = hat[i0:i1]
         _, lv = _cunit(v, (h[:, 0], h[:, 1], h[:, 2]), pos[i0:i1, 3])
         h[:, 3] = lv > 0
@@ -373,8 +376,9 @@ def _front_to_back(key: np.ndarray) -> np.ndarray:
     return order
 
 
-def _setup_mesh(rel: np.ndarray, faces: np.ndarray, *, cull_back: bool, sort: bool, threads=None):
-    """The triangle setup of one mesh: eye-relative ``rel (V, 3) float64`` vertices, ``faces (F, 3) int``.
+def _setup_mesh(rel: np.ndarray, faces: np.ndarray, *, eye=None, cull_back: bool, sort: bool, threads=None):
+    """The triangle setup of one mesh: ``rel - eye (V, 3) float64`` eye-relative vertices (``eye`` None:
+    ``rel`` is eye-relative already), ``faces (F, 3) int``.
 
     Per vertex (once, not per corner): ``|V|`` and ``V^`` (:func:`_vertex_tables`). Per face: winding
     and culling. Per kept face: the sort key, then (``sort``: in front-to-back order, so that the output
@@ -388,7 +392,7 @@ def _setup_mesh(rel: np.ndarray, faces: np.ndarray, *, cull_back: bool, sort: bo
     """
     faces = np.asarray(faces, dtype=np.int64)
     F = len(faces)
-    vpos, vhat = _vertex_tables(rel, threads)
+    vpos, vhat = _vertex_tables(rel, None if eye is None else np.asarray(eye, dtype=np.float64), threads)
     check_v = not vhat[:, 3].all()
     keep = np.empty(F, bool)
     flipped = np.empty(F, bool)
@@ -410,33 +414,35 @@ def _setup_mesh(rel: np.ndarray, faces: np.ndarray, *, cull_back: bool, sort: bo
     _chunked(F, orient, threads)
     # everything below runs on the triangles kept so far (culling first halves a closed mesh's work)
     kept = np.flatnonzero(keep)
-    fk = np.take(faces, kept, axis=0)
     fl = flipped[kept]
-    if fl.any():  # every kept triangle is drawn with det > 0: B and C swapped where det < 0
-        b = fk[:, 1].copy()
-        np.copyto(fk[:, 1], fk[:, 2], where=fl)
-        np.copyto(fk[:, 2], b, where=fl)
+    # the drawn corners' vertex indices, one column each (8-byte gathers are numpy's fast ones)
+    fa, fb, fc = (np.take(faces[:, k], kept) for k in range(3))
+    if fl.all():  # every kept triangle is drawn with det > 0: B and C swapped where det < 0
+        fb, fc = fc, fb
+    elif fl.any():
+        fb, fc = np.where(fl, fc, fb), np.where(fl, fb, fc)
     P = len(kept)
     key = np.empty(P)
 
     def keys(i0, i1):
-        key[i0:i1] = _centroid_distance(*(_corner(vpos, fk[i0:i1, k])[0] for k in range(3)))
+        key[i0:i1] = _centroid_distance(*(_corner(vpos, f[i0:i1])[0] for f in (fa, fb, fc)))
 
     _chunked(P, keys, threads)
     if sort:
         # front to back by centroid distance, ties in the mesh's face order (stable), after culling
         order = _front_to_back(key)
-        kept, fk, key = kept[order], np.take(fk, order, axis=0), key[order]
+        kept, fa, fb, fc, key = (np.take(x, order) for x in (kept, fa, fb, fc, key))
     out = dict(cap=np.empty((P, 4)), n=np.empty((P, 3, 3)), elen=np.empty((P, 3)), det=np.empty(P),
                rmin=np.empty(P), rmax=np.empty(P), pos=np.empty((P, 3, 3)), ok=np.empty(P, bool))
 
     def rows(i0, i1):
-        idx = [fk[i0:i1, k] for k in range(3)]
+        idx = [f[i0:i1] for f in (fa, fb, fc)]
         (A, la), (B, lb), (C, lc) = (_corner(vpos, i) for i in idx)
         a_hat, b_hat, c_hat = (_corner(vhat, i)[0] for i in idx)
         _triangle_rows(A, B, C, a_hat, b_hat, c_hat, la, lb, lc, out, slice(i0, i1))
 
     _chunked(P, rows, threads)
+    fk = np.stack([fa, fb, fc], axis=1)
     out["key"] = key
     ok = out.pop("ok")
     if not ok.all():
@@ -654,19 +660,12 @@ def edge_flags(mate: np.ndarray, same: np.ndarray, kept: np.ndarray, flipped: np
     return np.stack([c[0] for c in cols], axis=1), np.stack([c[1] for c in cols], axis=1)
 
 
-def _soft_bits(code: np.ndarray, kept: np.ndarray, flipped: np.ndarray, n_faces: int, threads=None) -> np.ndarray:
-    """``soft (P,) int64`` (see :class:`Primitives`): bit ``k`` for a ramped slot, ``k + 3`` for a far
-    fold; in threaded chunks."""
-    drawn = _drawn_table(kept, flipped, n_faces)
+def _soft_bits(code: np.ndarray, kept: np.ndarray, flipped: np.ndarray, n_faces: int) -> np.ndarray:
+    """``soft (P,) int64`` (see :class:`Primitives`): bit ``k`` for a ramped slot, ``k + 3`` for a far fold."""
     soft = np.full(len(kept), SOFT_ALL, np.int64)
-
-    def bits(i0, i1):
-        s = soft[i0:i1]
-        for k, (inner, far) in enumerate(_edge_columns(code, drawn, kept[i0:i1], flipped[i0:i1], i0)):
-            s -= inner.astype(np.int64) << k
-            s += far.astype(np.int64) << (k + 3)
-
-    _chunked(len(kept), bits, threads)
+    for k, (inner, far) in enumerate(_edge_columns(code, _drawn_table(kept, flipped, n_faces), kept, flipped)):
+        soft -= inner.astype(np.int64) << k
+        soft += far.astype(np.int64) << (k + 3)
     return soft
 
 
@@ -704,10 +703,10 @@ def build_primitives(scene, eye, *, cull_back: bool = False, by_kind: bool = Fal
         if len(mesh.faces) == 0:
             continue
         mat = mats[mesh.material]
-        rel = mesh.vertices - eye  # float64, before any float32
         f = mesh.faces
-        # sorted front to back by centroid distance, ties in the mesh's face order, after culling
-        fields, kept_idx, fk, flipped = _setup_mesh(rel, f, cull_back=cull_back, sort=True)
+        # sorted front to back by centroid distance, ties in the mesh's face order, after culling; the
+        # vertices are moved to the eye's frame in float64 first (V - eye), before any float32
+        fields, kept_idx, fk, flipped = _setup_mesh(mesh.vertices, f, eye=eye, cull_back=cull_back, sort=True)
         P = len(kept_idx)
         if P == 0:
             continue
