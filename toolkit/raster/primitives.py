@@ -26,6 +26,15 @@ Triangle ``A, B, C`` (eye-relative):
   small triangles meeting near a silhouette vertex over-cover the pixels just outside a closed mesh.
 
 The per-primitive 4x3 matrix of [F (6)] is ``(n_1, n_2, n_3, S^)`` with the cap cosine beside it.
+
+Per frame (:func:`_setup_mesh`), in passes of :data:`CHUNK_ROWS` rows on ``(x, y, z)`` column triples:
+the eye-relative vertices with their lengths and unit vectors, once per vertex (:func:`_vertex_tables`);
+winding and culling per face; the sort key per kept face; then every field of the kept faces in
+front-to-back order, written straight into the output arrays. The mesh's edge adjacency is computed
+once and cached (:func:`edge_topology`); per frame only the kept faces' flags are looked up
+(:func:`_soft_bits`). The results are bit-identical to a row-wise ``np.cross``/``np.einsum``
+formulation of the same formulas: the column code keeps its operation order (``np.einsum`` sums a last
+axis of 3 as ``(x + z) + y``).
 """
 
 from __future__ import annotations
@@ -121,10 +130,10 @@ def _empty(P: int, **given) -> dict:
 
 
 # --- column math ------------------------------------------------------------------------------------
-# The per-triangle setup works on ``(x, y, z)`` triples of contiguous ``(n,)`` float64 columns: numpy's
-# reductions and np.cross over a last axis of length 3 are several times slower than the same
-# arithmetic on whole columns. Every expression keeps the operation order of the row-wise
-# formulation it replaced, so that the results are bit-identical to it.
+# The per-triangle setup works on ``(x, y, z)`` triples of ``(n,)`` float64 columns (views of gathered
+# table rows, or contiguous): numpy's reductions and np.cross over a last axis of length 3 are several
+# times slower than the same arithmetic on whole columns. Every expression keeps the operation order of
+# the row-wise formulation it replaced, so that the results are bit-identical to it.
 
 
 def _dot(a, b):
