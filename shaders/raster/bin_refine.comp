@@ -16,6 +16,7 @@ uniform int n_child;
 uniform int child_x;
 uniform int parent_x;
 uniform int factor;
+uniform int edge_test;  // the finest level: also drop the triangles whose edges keep the cone out
 
 void main() {
     int f = int(gl_GlobalInvocationID.x);
@@ -28,7 +29,13 @@ void main() {
     if (t0.w >= 0.0) {
         for (int k = pr.x; k < pr.x + pr.y; ++k) {
             int p = plist[k];
-            if (vs_cone_cap_overlap(t0, t1, prim[p * PRIM_NQ].xyz, pbin[p])) clist[off + n++] = p;
+            vec4 pb = pbin[p];
+            bool keep = vs_cone_cap_overlap(t0, t1, prim[p * PRIM_NQ].xyz, pb);
+            if (keep && edge_test != 0 && pb.w == 0.0) {  // pb.w: the kind (0: triangle)
+                int b = p * PRIM_NQ;
+                keep = vs_cone_edges_overlap(t0, t1, prim[b + 1].xyz, prim[b + 2].xyz, prim[b + 3].xyz);
+            }
+            if (keep) clist[off + n++] = p;
         }
     }
     child[f].y = n;

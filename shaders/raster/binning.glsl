@@ -8,3 +8,12 @@ bool vs_cone_cap_overlap(vec4 t0, vec4 t1, vec3 cap_axis, vec4 pb) {
     if (t0.w + pb.z >= 3.14159265) return true;
     return dot(t0.xyz, cap_axis) >= t1.x * pb.x - t1.y * pb.y - 1e-6;  // cos(g + b)
 }
+
+// Can the cone meet triangle p's region (numpy twin: binning.cone_edge_overlap)? False when the whole
+// cone lies outside one edge's half-space G . n >= 0 (unit n): n . axis < -sin g. The cone's half-angle
+// holds the ramp margin, so no pixel of the tile can get a non-zero mask. Only for g < pi / 2.
+bool vs_cone_edges_overlap(vec4 t0, vec4 t1, vec3 n1, vec3 n2, vec3 n3) {
+    if (t0.w >= 1.5) return true;
+    float lim = -t1.y - 1e-6;
+    return dot(t0.xyz, n1) >= lim && dot(t0.xyz, n2) >= lim && dot(t0.xyz, n3) >= lim;
+}

@@ -145,10 +145,12 @@ void main() {
     VS_STEP16(0)
 #elif CHUNK == 8
     VS_STEP4(0) VS_STEP4(4)
+#elif CHUNK == 4
+    VS_STEP4(0)
 #elif CHUNK == 32
     VS_STEP16(0) VS_STEP16(16)
 #else
-#error "CHUNK: 8, 16 or 32"
+#error "CHUNK: 4, 8, 16 or 32"
 #endif
     if (!in_map) return;
     if (!last) {  // more passes follow for this tile: keep the state

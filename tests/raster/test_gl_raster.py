@@ -346,3 +346,28 @@ def test_a_non_finite_map_direction_is_an_invalid_pixel(gl_ctx, demo, small_map)
         res = r.render(demo, EYE, "pstep", "depth")
     assert np.isfinite(res.color).all() and np.isfinite(res.coverage).all() and np.isfinite(res.depth).all()
     assert res.coverage[bad] == 0 and res.prim_id[bad] == -1
+
+
+@pytest.mark.parametrize("hsr", ["depth", "front-to-back"])
+def test_edge_binning_and_chunked_passes_change_no_pixel(gl_ctx, demo, small_map, monkeypatch, hsr):
+    """The finest level's edge test only drops (tile, triangle) pairs that cannot touch a pixel, and
+    carrying the state between raster passes of CHUNK primitives is exact: the frame does not change
+    with either (CHUNK 4: up to dozens of passes per tile, 16 the default)."""
+    import toolkit.raster.gl_raster as glr
+
+    d, v = small_map
+    frames, pairs = {}, {}
+    with Rasterizer(gl_ctx, d, v, tile=8, coarse=2) as r:
+        for edge, chunk in ((False, 16), (True, 16), (True, 4)):
+            monkeypatch.setattr(glr, "EDGE_TEST", edge)
+            monkeypatch.setattr(glr, "CHUNK", chunk)
+            f = r.render(demo, EYE, "pstep", hsr)
+            frames[edge, chunk] = (f.coverage.copy(), f.color.copy(), f.depth.copy(), f.prim_id.copy())
+            rec = np.frombuffer(r._bufs[f"rec{len(r.levels) - 1}"].read(), np.int32).reshape(-1, 2)[:r.n_tiles]
+            pairs[edge, chunk] = int(rec[:, 1].sum())
+            if chunk == 4:
+                assert rec[:, 1].max() > 8 * chunk  # many passes for some tiles
+    assert pairs[True, 16] < 0.95 * pairs[False, 16]
+    for key in ((True, 16), (True, 4)):
+        for a, b in zip(frames[False, 16], frames[key]):
+            np.testing.assert_array_equal(a, b)

@@ -46,6 +46,7 @@ PRIM_NQ = 16
 LOOP_LIMIT = 65_000
 #: primitives per raster pass (raster.comp evaluates a chunk in straight-line code)
 CHUNK = 16
+EDGE_TEST = True
 SERIAL_CONE_PX = 128  # tile cones up to this size: one invocation per tile (2 x 128^2 iterations < the limit)
 STEP_CODES = {"bstep": 0, "pstep": 1, "gpstep": 2}
 HSR_CODES = {"depth": 0, "front-to-back": 1, "sum": 2}
@@ -350,7 +351,9 @@ class Rasterizer:
             recs.append(rec_)
         t1 = time.perf_counter()
         prim_buf = self._buffer("prims", rec)
-        pbin_buf = self._buffer("pbin", bins.astype(np.float32))
+        pbin = bins.astype(np.float32)
+        pbin[:, 3] = prims.kind  # the edge test of the finest level applies to triangles
+        pbin_buf = self._buffer("pbin", pbin)
         list_bufs = [self._buffer("list0", clist)]
         rec_bufs = [self._buffer("rec0", recs[0])]
         for k in range(1, len(recs)):
@@ -383,6 +386,7 @@ class Rasterizer:
             _set(binp, "child_x", child["nx"])
             _set(binp, "parent_x", parent["nx"])
             _set(binp, "factor", self.coarse)
+            _set(binp, "edge_test", int(k == len(chain) - 1 and EDGE_TEST))
             binp.run(-(-child["n"] // 64))
             ctx.memory_barrier()
         if len(chain) == 1:
