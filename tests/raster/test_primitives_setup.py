@@ -94,12 +94,14 @@ def test_fields_against_independent_float64_formulas(rng):
     np.testing.assert_allclose(fields["n"], unit(e), atol=REL_F64 * 1e3)  # unit vectors
     det = np.einsum("ij,ij->i", a, np.cross(b, c))
     assert np.all(fields["det"] > 0)
-    assert np.all(np.abs(fields["det"] - det) <= REL_F64 * scale ** 3), np.max(np.abs(fields["det"] - det) / scale ** 3)
+    err = np.abs(fields["det"] - det) / scale ** 3
+    assert np.all(err <= REL_F64), err.max()
     np.testing.assert_allclose(fields["key"], np.linalg.norm((a + b + c) / 3, axis=1), rtol=REL_F64)
     rmax = np.max(np.linalg.norm(np.stack([a, b, c], 1), axis=-1), axis=1)
     np.testing.assert_allclose(fields["rmax"], rmax, rtol=REL_F64)
     nearest = np.array([_closest_point_distance(*t) for t in zip(a, b, c)])
-    assert np.all(np.abs(fields["rmin"] - nearest) <= 1e-9 * nearest + REL_F64 * scale), np.max(np.abs(fields["rmin"] - nearest))
+    err = np.abs(fields["rmin"] - nearest)
+    assert np.all(err <= 1e-9 * nearest + REL_F64 * scale), err.max()
     # the cap: unit axis; every vertex inside (cos >= |S|), the circle touches at least two of them
     s_hat, s_cos = fields["cap"][:, :3], fields["cap"][:, 3]
     np.testing.assert_allclose(np.linalg.norm(s_hat, axis=1), 1.0, atol=1e-14)
