@@ -57,33 +57,55 @@ VsRec vs_rec(int p) {
 // The cap test, scaled by 1/sin(cap radius): about the angular distance to the rim (for gpstep).
 void vs_cap_test(VsRec R, vec3 G, vec3 dx, vec3 dy, out vec4 q0, out float gc, out float gcx, out float gcy) {
     q0 = R.q0;
-    float inv_s = 1.0 / max(R.q7.w, 1e-12);  // sin of the cap radius, from float64
+    float inv_s = R.q7.w;  // 1 / sin of the cap radius, from float64
     gc = (dot(G, q0.xyz) - q0.w) * inv_s;
     gcx = dot(dx, q0.xyz) * inv_s;
     gcy = dot(dy, q0.xyz) * inv_s;
 }
 
+// the tie-break of edge k (vs_tie_break of its float32 normal), precomputed in bit k + 6 of row 5.x
+bool vs_tie_bit(int bits, int k) {
+    return ((bits >> (k + 6)) & 1) != 0;
+}
+
 #if STEP != 0
 // edge k of a triangle under pstep / gpstep by its bits (numpy twin: fragments.evaluate): bit k + 3,
-// the farther face of a fold: the ramp one pixel inwards; bit k: ramped (boundary); neither: hard.
-float vs_tri_edge(int soft, int k, float g, float gx, float gy, float delta, bool tie) {
-    if (((soft >> (k + 3)) & 1) != 0) return vs_inner_step(g, gx, gy, delta);
-    if (((soft >> k) & 1) != 0) return vs_edge_step(g, gx, gy, delta, tie);
-    return vs_hard_step(g, tie);
+// the farther face of a fold: the ramp one pixel inwards (vs_inner_step); bit k: ramped (boundary,
+// vs_edge_step); neither: hard (vs_hard_step). One ramp with a chosen offset, not three steps: every
+// side of a divergent branch runs on a SIMD CPU.
+float vs_tri_edge(int bits, int k, float g, float gx, float gy, float delta) {
+    bool far = ((bits >> (k + 3)) & 1) != 0;
+    bool ramped = far || ((bits >> k) & 1) != 0;
+    float off = far ? -0.5 : 0.5;
+#if STEP == 2
+    float ramp = clamp(delta * g + off, 0.0, 1.0);
+#else
+    float s = vs_ramp_scale(gx, gy);
+    float ramp = s > 0.0 ? clamp(g * s + off, 0.0, 1.0) : (g > 0.0 ? 1.0 : 0.0);
+#endif
+    return ramped ? ramp : vs_hard_step(g, vs_tie_bit(bits, k));
 }
 #endif
 
+// barycentrics (b_A, b_B, b_C) from the edge weights a triangle test returns; zero for other kinds
+vec3 vs_bary(vec3 ew, int kind) {
+    if (kind != 0) return vec3(0.0);
+    vec3 bb = max(vec3(ew.y, ew.z, ew.x), vec3(0.0));
+    float sb = bb.x + bb.y + bb.z;
+    return sb > 0.0 ? bb / sb : vec3(1.0 / 3.0);
+}
+
 // Each returns the mask in [0, 1]; inside: the pixel centre passes every test; r: distance;
-// bary: (b_A, b_B, b_C) (triangles).
-float vs_frag_tri(VsRec R, vec3 G, vec3 dx, vec3 dy, float delta, out bool inside, out float r, out vec3 bary) {
+// ew: the edge weights e (triangles; vs_bary makes the barycentrics of the fragment that needs them).
+float vs_frag_tri(VsRec R, vec3 G, vec3 dx, vec3 dy, float delta, out bool inside, out float r, out vec3 ew) {
     vec4 q1 = R.q1, q2 = R.q2, q3 = R.q3, q4 = R.q4;
-    int soft = int(R.q5.x);
+    int soft = int(R.q5.x);  // edge bits, fold bits, tie-break bits
     vec4 q0;
     float gc, gcx, gcy;
     vs_cap_test(R, G, dx, dy, q0, gc, gcx, gcy);
     inside = false;
     r = 0.0;
-    bary = vec3(0.0);
+    ew = vec3(0.0);
 #if MITER
     float m = vs_edge_step(gc, gcx, gcy, delta, true);
     if (m <= 0.0) return 0.0;
@@ -97,14 +119,13 @@ float vs_frag_tri(VsRec R, vec3 G, vec3 dx, vec3 dy, float delta, out bool insid
     // the cap only clips the ramps' corner spikes outside the triangle (numpy twin: fragments.evaluate)
     if (inside) m = 1.0;
     // internal edges (bit clear) are hard and watertight, boundary edges ramped
-    bool t1 = vs_tie_break(q1.xyz), t2 = vs_tie_break(q2.xyz), t3 = vs_tie_break(q3.xyz);
-    m = min(m, vs_tri_edge(soft, 0, g1, dot(dx, q1.xyz), dot(dy, q1.xyz), delta, t1));
-    m = min(m, vs_tri_edge(soft, 1, g2, dot(dx, q2.xyz), dot(dy, q2.xyz), delta, t2));
-    m = min(m, vs_tri_edge(soft, 2, g3, dot(dx, q3.xyz), dot(dy, q3.xyz), delta, t3));
+    m = min(m, vs_tri_edge(soft, 0, g1, dot(dx, q1.xyz), dot(dy, q1.xyz), delta));
+    m = min(m, vs_tri_edge(soft, 1, g2, dot(dx, q2.xyz), dot(dy, q2.xyz), delta));
+    m = min(m, vs_tri_edge(soft, 2, g3, dot(dx, q3.xyz), dot(dy, q3.xyz), delta));
 #else
-    m = min(m, vs_edge_step(g1, dot(dx, q1.xyz), dot(dy, q1.xyz), delta, vs_tie_break(q1.xyz)));
-    m = min(m, vs_edge_step(g2, dot(dx, q2.xyz), dot(dy, q2.xyz), delta, vs_tie_break(q2.xyz)));
-    m = min(m, vs_edge_step(g3, dot(dx, q3.xyz), dot(dy, q3.xyz), delta, vs_tie_break(q3.xyz)));
+    m = min(m, vs_hard_step(g1, vs_tie_bit(soft, 0)));
+    m = min(m, vs_hard_step(g2, vs_tie_bit(soft, 1)));
+    m = min(m, vs_hard_step(g3, vs_tie_bit(soft, 2)));
 #endif
     if (m <= 0.0) {
         inside = false;
@@ -114,19 +135,17 @@ float vs_frag_tri(VsRec R, vec3 G, vec3 dx, vec3 dy, float delta, out bool insid
     float se = e.x + e.y + e.z;
     r = se > 0.0 ? q4.x / se : q4.z;
     r = clamp(r, q4.y, q4.z);
-    vec3 bb = max(vec3(e.y, e.z, e.x), vec3(0.0));
-    float sb = bb.x + bb.y + bb.z;
-    bary = sb > 0.0 ? bb / sb : vec3(1.0 / 3.0);
+    ew = e;
     return m;
 }
 
-float vs_frag_line(VsRec R, vec3 G, vec3 dx, vec3 dy, float delta, out bool inside, out float r, out vec3 bary) {
+float vs_frag_line(VsRec R, vec3 G, vec3 dx, vec3 dy, float delta, out bool inside, out float r, out vec3 ew) {
     vec4 q0;
     float gc, gcx, gcy;
     vs_cap_test(R, G, dx, dy, q0, gc, gcx, gcy);
     inside = false;
     r = 0.0;
-    bary = vec3(0.0);
+    ew = vec3(0.0);
     vec4 q1 = R.q1, q4 = R.q4, q5 = R.q5;
     float g = dot(G, q1.xyz);
     float gx = dot(dx, q1.xyz), gy = dot(dy, q1.xyz);
@@ -154,13 +173,13 @@ float vs_frag_line(VsRec R, vec3 G, vec3 dx, vec3 dy, float delta, out bool insi
     return m;
 }
 
-float vs_frag_particle(VsRec R, vec3 G, vec3 dx, vec3 dy, float delta, out bool inside, out float r, out vec3 bary) {
+float vs_frag_particle(VsRec R, vec3 G, vec3 dx, vec3 dy, float delta, out bool inside, out float r, out vec3 ew) {
     vec4 q0;
     float gc, gcx, gcy;
     vs_cap_test(R, G, dx, dy, q0, gc, gcx, gcy);
     inside = false;
     r = 0.0;
-    bary = vec3(0.0);
+    ew = vec3(0.0);
     bool eye_in = q0.w <= -1.0;
     float m = eye_in ? 1.0 : vs_edge_step(gc, gcx, gcy, delta, true);
     if (m <= 0.0) return 0.0;
@@ -176,19 +195,19 @@ float vs_frag_particle(VsRec R, vec3 G, vec3 dx, vec3 dy, float delta, out bool 
 }
 
 // any kind (compiled-out kinds are absent from the scene)
-float vs_fragment(VsRec R, vec3 G, vec3 dx, vec3 dy, float delta, out bool inside, out float r, out vec3 bary) {
+float vs_fragment(VsRec R, vec3 G, vec3 dx, vec3 dy, float delta, out bool inside, out float r, out vec3 ew) {
     int kind = int(R.q4.w);
     inside = false;
     r = 0.0;
-    bary = vec3(0.0);
+    ew = vec3(0.0);
 #if HAS_TRI
-    if (kind == 0) return vs_frag_tri(R, G, dx, dy, delta, inside, r, bary);
+    if (kind == 0) return vs_frag_tri(R, G, dx, dy, delta, inside, r, ew);
 #endif
 #if HAS_LINE
-    if (kind == 1) return vs_frag_line(R, G, dx, dy, delta, inside, r, bary);
+    if (kind == 1) return vs_frag_line(R, G, dx, dy, delta, inside, r, ew);
 #endif
 #if HAS_PARTICLE
-    if (kind == 2) return vs_frag_particle(R, G, dx, dy, delta, inside, r, bary);
+    if (kind == 2) return vs_frag_particle(R, G, dx, dy, delta, inside, r, ew);
 #endif
     return 0.0;
 }

@@ -52,13 +52,13 @@ uniform int tile_base;       // this pass's entries in pass_tiles start here
     int q = s_id[k]; \
     bool ins; \
     float r; \
-    vec3 bary; \
-    float m = VS_EVAL(R, G, d0.xyz, d1.xyz, d0.w, ins, r, bary); \
+    vec3 ew; \
+    float m = VS_EVAL(R, G, d0.xyz, d1.xyz, d0.w, ins, r, ew); \
     m = (k) < n ? m : 0.0; \
     if (m > 0.0) { \
         msum += m; \
-        if (ins && r < best_in_r) { best_in_r = r; best_in = q; best_in_b = bary.xy; } \
-        if (r < best_any_r) { best_any_r = r; best_any = q; best_any_b = bary.xy; } \
+        if (ins && r < best_in_r) { best_in_r = r; best_in = q; best_in_e = ew; } \
+        if (r < best_any_r) { best_any_r = r; best_any = q; best_any_e = ew; } \
     } }
 #elif HSR == 1
 #define VS_STEP(k) { \
@@ -66,11 +66,11 @@ uniform int tile_base;       // this pass's entries in pass_tiles start here
     int q = s_id[k]; \
     bool ins; \
     float r; \
-    vec3 bary; \
-    float m = VS_EVAL(R, G, d0.xyz, d1.xyz, d0.w, ins, r, bary); \
+    vec3 ew; \
+    float m = VS_EVAL(R, G, d0.xyz, d1.xyz, d0.w, ins, r, ew); \
     float w = (k) < n ? min(m, 1.0 - mb) : 0.0; \
     if (w > 0.0) { \
-        vec3 c, nn; \
+        vec3 c, nn, bary = vs_bary(ew, int(R.q4.w)); \
         vs_fragment_attrs(q, G, r, bary, c, nn); \
         mb += w; cacc += w * c; nacc += w * nn; racc += w * r; \
         if (w > best_w) { best_w = w; best = q; best_b = bary.xy; } \
@@ -81,11 +81,11 @@ uniform int tile_base;       // this pass's entries in pass_tiles start here
     int q = s_id[k]; \
     bool ins; \
     float r; \
-    vec3 bary; \
-    float m = VS_EVAL(R, G, d0.xyz, d1.xyz, d0.w, ins, r, bary); \
+    vec3 ew; \
+    float m = VS_EVAL(R, G, d0.xyz, d1.xyz, d0.w, ins, r, ew); \
     m = (k) < n ? m : 0.0; \
     if (m > 0.0) { \
-        vec3 c, nn; \
+        vec3 c, nn, bary = vs_bary(ew, int(R.q4.w)); \
         vs_fragment_attrs(q, G, r, bary, c, nn); \
         mb += m; cacc += m * c; nacc += m * nn; racc += m * r; \
         if (m > best_w) { best_w = m; best = q; best_b = bary.xy; } \
@@ -123,11 +123,11 @@ void main() {
 #if HSR == 0
     float msum = 0.0, best_in_r = 3.0e38, best_any_r = 3.0e38;
     int best_in = -1, best_any = -1;
-    vec2 best_in_b = vec2(0.0), best_any_b = vec2(0.0);
+    vec3 best_in_e = vec3(0.0), best_any_e = vec3(0.0);  // their edge weights
     if (pass_index > 0 && in_map) {
         vec4 s0 = state[st], s1 = state[st + 1], s2 = state[st + 2];
         msum = s0.x; best_in_r = s0.y; best_in = floatBitsToInt(s0.z); best_any_r = s0.w;
-        best_in_b = s1.xy; best_any_b = s1.zw; best_any = floatBitsToInt(s2.x);
+        best_in_e = vec3(s1.xy, s2.y); best_any_e = vec3(s1.zw, s2.z); best_any = floatBitsToInt(s2.x);
     }
 #else
     float mb = 0.0, racc = 0.0, best_w = 0.0;
@@ -156,8 +156,8 @@ void main() {
     if (!last) {  // more passes follow for this tile: keep the state
 #if HSR == 0
         state[st] = vec4(msum, best_in_r, intBitsToFloat(best_in), best_any_r);
-        state[st + 1] = vec4(best_in_b, best_any_b);
-        state[st + 2] = vec4(intBitsToFloat(best_any), 0.0, 0.0, 0.0);
+        state[st + 1] = vec4(best_in_e.xy, best_any_e.xy);
+        state[st + 2] = vec4(intBitsToFloat(best_any), best_in_e.z, best_any_e.z, 0.0);
 #else
         state[st] = vec4(cacc, mb);
         state[st + 1] = vec4(nacc, racc);
@@ -172,12 +172,12 @@ void main() {
         int win = have_in ? best_in : best_any;
         if (win >= 0) {
             float r = have_in ? best_in_r : best_any_r;
-            vec2 b2 = have_in ? best_in_b : best_any_b;
+            vec3 bary = vs_bary(have_in ? best_in_e : best_any_e, int(prim[win * PRIM_NQ + 4].w));
             vec3 c, nn;
-            vs_fragment_attrs(win, G, r, vec3(b2, 1.0 - b2.x - b2.y), c, nn);
+            vs_fragment_attrs(win, G, r, bary, c, nn);
             float cov = min(1.0, msum);
             o0 = vec4(c * cov, cov);
-            o1 = vec4(r, float(win), b2);
+            o1 = vec4(r, float(win), bary.xy);
             o2 = vec4(nn, 0.0);
         }
 #else

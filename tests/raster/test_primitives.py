@@ -107,7 +107,7 @@ def test_gl_matches_the_reference_with_edge_flags(gl_ctx, bench_case):
     cr, wl, scene, gt = bench_case
     prims = build_primitives(scene, wl.eye, cull_back=True)
     assert np.any(prims.soft == 0) and np.any(prims.soft != 0)
-    np.testing.assert_array_equal(pack_primitives(prims)[:, 5, 0], prims.soft)
+    np.testing.assert_array_equal(pack_primitives(prims)[:, 5, 0].astype(np.int64) & 63, prims.soft)
     n = wl.valid.sum()
     with Rasterizer(gl_ctx, wl.dirs, wl.valid, tile=16) as r:
         for cull, step, hsr in ((True, "pstep", "depth"), (True, "gpstep", "front-to-back"), (False, "pstep", "sum"),

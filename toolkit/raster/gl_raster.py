@@ -37,6 +37,7 @@ from toolkit.projection.base import small_pages
 from toolkit.raster.binning import MARGIN_MITER_PX, MARGIN_PX, coarse_lists, prim_bins
 from toolkit.raster.primitives import FLAG_BUMP, FLAG_NORMAL, FLAG_TEXTURE, LINE, PARTICLE, TRI, build_primitives
 from toolkit.raster.reference import check_options
+from toolkit.raster.steps import tie_break
 from toolkit.raster.result import GLRasterResult, RasterResult, box_resolve
 from toolkit.shading.lighting import LIGHT_CODES, REFLECTION_CODES
 
@@ -61,11 +62,14 @@ def pack_primitives(prims) -> np.ndarray:
     q[:, 1:4, :3] = prims.n
     q[:, 1:4, 3] = prims.elen
     q[:, 4, 0], q[:, 4, 1], q[:, 4, 2], q[:, 4, 3] = prims.det, prims.rmin, prims.rmax, prims.kind
-    q[:, 5, 0] = prims.soft  # bit k: triangle edge k ramped (boundary); clear: internal, hard
+    # bit k: triangle edge k ramped (boundary), clear: internal, hard; bit k + 3: fold; bit k + 6: the
+    # tie-break of the float32 edge normal (steps.tie_break), constant per primitive, so not per pixel
+    tie = tie_break(q[:, 1:4, :3])
+    q[:, 5, 0] = prims.soft + (tie.astype(np.int64) << np.arange(6, 9)).sum(axis=1)
     q[:, 5, 1], q[:, 5, 2], q[:, 5, 3] = prims.width, prims.radius, prims.flags
     q[:, 6, :3], q[:, 6, 3] = prims.pos[:, 0], prims.material
     q[:, 7, :3] = prims.pos[:, 1]
-    q[:, 7, 3] = np.sqrt(np.maximum(1.0 - prims.cap[:, 3] ** 2, 0.0))
+    q[:, 7, 3] = 1.0 / np.maximum(np.sqrt(np.maximum(1.0 - prims.cap[:, 3] ** 2, 0.0)), 1e-12)  # 1 / sin(cap radius)
     q[:, 8:11, :3] = prims.color
     q[:, 11:14, :3] = prims.normal
     q[:, 8:14, 3] = prims.uv.reshape(P, 6)
