@@ -3,9 +3,10 @@
 // ordered primitive list (from bin_refine.comp) only, so the cost follows the covered pixels.
 // HSR: 0 depth test, 1 front-to-back coverage accumulation [F (19)-(20)], 2 sum.
 //
-// One dispatch handles one CHUNK of every listed tile's list (pass `pass_index`: entries
-// [pass_index * CHUNK, + CHUNK)); the host dispatches pass k for the tiles whose list is longer than
-// k * CHUNK. The workgroup first copies the chunk's test rows into shared memory (one primitive per
+// A workgroup handles one chunk of up to CHUNK entries of one tile's list: pass_tiles holds
+// (tile, state slot, first entry, last chunk?) per workgroup. The host splits every list into chunks
+// of 16 and a last chunk of 4, 8 or 16 (a program per CHUNK: padding costs as much as a primitive)
+// and dispatches the k-th chunks of all tiles together, in order of k. The workgroup first copies the chunk's test rows into shared memory (one primitive per
 // invocation), then every pixel evaluates the chunk in straight-line code (unrolled, no loop): on
 // llvmpipe a read at one index for the whole workgroup outside any loop or branch is a single load,
 // where the same read in a loop is a per-lane gather (a 15-primitive test loop: 54 ms unrolled, 218 ms
@@ -30,14 +31,13 @@ layout(std430, binding = 0) readonly buffer MapBuf { vec4 map_px[]; };
 layout(std430, binding = 1) readonly buffer Deriv { vec4 deriv[]; };
 layout(std430, binding = 12) readonly buffer FineLists { int flist[]; };
 layout(std430, binding = 13) readonly buffer FineOff { ivec2 fine[]; };
-layout(std430, binding = 14) readonly buffer PassTiles { ivec2 pass_tiles[]; };  // (tile, state slot or -1)
+layout(std430, binding = 14) readonly buffer PassTiles { ivec4 pass_tiles[]; };  // (tile, state slot, first, last)
 layout(std430, binding = 15) buffer State { vec4 state[]; };  // 3 per pixel of a multi-pass tile
 layout(std430, binding = 7) writeonly buffer Out { vec4 outbuf[]; };      // (rgb premultiplied, coverage), (r, id, bA, bB)
 layout(std430, binding = 8) writeonly buffer OutN { vec4 outnrm[]; };     // (normal, 0)
 uniform ivec2 size;
 uniform int tiles_x;
-uniform int pass_index;
-uniform int tile_base;       // this pass's entries in pass_tiles start here
+uniform int tile_base;       // this dispatch's entries in pass_tiles start here
 
 #if HAS_TRI && !HAS_LINE && !HAS_PARTICLE
 #define VS_EVAL vs_frag_tri   // triangles only: no dispatch on the kind
@@ -95,7 +95,7 @@ uniform int tile_base;       // this pass's entries in pass_tiles start here
 #define VS_STEP16(b) VS_STEP4(b) VS_STEP4(b + 4) VS_STEP4(b + 8) VS_STEP4(b + 12)
 
 void main() {
-    ivec2 entry = pass_tiles[tile_base + int(gl_WorkGroupID.x)];
+    ivec4 entry = pass_tiles[tile_base + int(gl_WorkGroupID.x)];
     int tile = entry.x;
     ivec2 pxy = ivec2(tile % tiles_x, tile / tiles_x) * TILE + ivec2(gl_LocalInvocationID.xy);
     // every invocation stays to the barrier; pixels past the map's edge only stage
@@ -107,11 +107,11 @@ void main() {
     vec4 d0 = in_map ? deriv[2 * pix] : vec4(0.0);
     vec4 d1 = in_map ? deriv[2 * pix + 1] : vec4(0.0);
     ivec2 fl = fine[tile];
-    int first = pass_index * CHUNK;
+    int first = entry.z;
     int n = clamp(fl.y - first, 0, CHUNK);
-    bool last = first + CHUNK >= fl.y;
+    bool last = entry.w != 0;
     int li = int(gl_LocalInvocationIndex);
-    int st = 3 * (entry.y * TILE * TILE + li);  // this pixel's state (entry.y >= 0 where it has more passes)
+    int st = 3 * (entry.y * TILE * TILE + li);  // this pixel's state (entry.y >= 0: a tile of several chunks)
     if (li < n) {
         int q = flist[fl.x + first + li];
         int b = q * PRIM_NQ;
@@ -124,7 +124,7 @@ void main() {
     float msum = 0.0, best_in_r = 3.0e38, best_any_r = 3.0e38;
     int best_in = -1, best_any = -1;
     vec3 best_in_e = vec3(0.0), best_any_e = vec3(0.0);  // their edge weights
-    if (pass_index > 0 && in_map) {
+    if (first > 0 && in_map) {
         vec4 s0 = state[st], s1 = state[st + 1], s2 = state[st + 2];
         msum = s0.x; best_in_r = s0.y; best_in = floatBitsToInt(s0.z); best_any_r = s0.w;
         best_in_e = vec3(s1.xy, s2.y); best_any_e = vec3(s1.zw, s2.z); best_any = floatBitsToInt(s2.x);
@@ -134,7 +134,7 @@ void main() {
     vec3 cacc = vec3(0.0), nacc = vec3(0.0);
     vec2 best_b = vec2(0.0);
     int best = -1;
-    if (pass_index > 0 && in_map) {
+    if (first > 0 && in_map) {
         vec4 s0 = state[st], s1 = state[st + 1], s2 = state[st + 2];
         cacc = s0.xyz; mb = s0.w; nacc = s1.xyz; racc = s1.w;
         best_w = s2.x; best = floatBitsToInt(s2.y); best_b = s2.zw;

@@ -4,7 +4,7 @@
 #define TILE 16
 #endif
 layout(local_size_x = TILE, local_size_y = TILE) in;
-layout(std430, binding = 14) readonly buffer PassTiles { ivec2 pass_tiles[]; };  // (tile, -1)
+layout(std430, binding = 14) readonly buffer PassTiles { ivec4 pass_tiles[]; };  // (tile, ...)
 layout(std430, binding = 7) writeonly buffer Out { vec4 outbuf[]; };
 layout(std430, binding = 8) writeonly buffer OutN { vec4 outnrm[]; };
 uniform ivec2 size;

@@ -371,3 +371,54 @@ def test_edge_binning_and_chunked_passes_change_no_pixel(gl_ctx, demo, small_map
     for key in ((True, 16), (True, 4)):
         for a, b in zip(frames[False, 16], frames[key]):
             np.testing.assert_array_equal(a, b)
+
+
+def test_edge_binning_is_conservative_and_matches_its_twin(demo, small_map):
+    """Every (tile, triangle) pair with a non-zero mask in the tile passes the edge test (numpy twin of
+    the finest binning level's test), and the test drops pairs the cap test keeps."""
+    from toolkit.raster.binning import cone_edge_overlap
+    from toolkit.raster.fragments import evaluate
+    from toolkit.raster.primitives import TRI
+
+    d, v = small_map
+    dgx, dgy = map_derivatives(d, v)
+    cones = tile_cones(d, v, 8, dgx, dgy).reshape(-1, 2, 4)
+    prims = rasterize_reference(demo, d, v, EYE, hsr="sum").prims
+    px_ang = np.sqrt(np.maximum((dgx ** 2).sum(-1), (dgy ** 2).sum(-1)))
+    pi, pv = candidate_pairs(prims, d[v], px_ang.max() * 4.5)
+    pix = np.flatnonzero(v.ravel())[pv]
+    fr = evaluate(prims, pi, d.reshape(-1, 3)[pix], dgx.reshape(-1, 3)[pix], dgy.reshape(-1, 3)[pix],
+                  delta_texture(d, v).ravel()[pix], materials=demo.materials)
+    hit = (fr["mask"] > 0) & (prims.kind[pi] == TRI)
+    row, col = np.divmod(pix[hit], v.shape[1])
+    tiles = (row // 8) * (-(-v.shape[1] // 8)) + col // 8
+    edge = cone_edge_overlap(cones, prims.n)
+    assert edge[tiles, pi[hit]].all()
+    cap = cone_cap_overlap(cones, prims.cap[:, :3], prim_bins(prims, px_ang.max()))
+    tri = prims.kind == TRI
+    kept = (cap & edge)[:, tri].sum()
+    assert kept < 0.95 * cap[:, tri].sum()
+
+
+def test_raster_plan_chunks_every_list_in_order():
+    from toolkit.raster.gl_raster import raster_plan
+
+    counts = np.array([0, 3, 16, 17, 40, 5, 9, 0])
+    plan, n_slots = raster_plan(counts, 16)
+    assert n_slots == 2  # the tiles of 17 and 40 entries
+    seen = {t: [] for t in range(len(counts))}
+    for chunk, ent in plan:
+        for tile, slot, first, last in ent.tolist():
+            assert (slot >= 0) == (counts[tile] > 16)
+            n = counts[tile] - first
+            if chunk == 0:
+                assert counts[tile] == 0
+                continue
+            assert 0 < min(n, 16) <= chunk and (last == 1) == (n <= chunk)
+            assert chunk == 16 or n <= chunk
+            seen[tile].append((first, last))
+    for t, c in enumerate(counts):  # chunks in order, covering the list once
+        firsts = [f for f, _ in seen[t]]
+        assert firsts == list(range(0, int(c), 16)) and (not seen[t] or seen[t][-1][1] == 1)
+    sizes = {tuple(row): c for c, e in plan for row in e.tolist()}
+    assert sizes[(1, -1, 0, 1)] == 4 and sizes[(5, -1, 0, 1)] == 8 and sizes[(6, -1, 0, 1)] == 16

@@ -194,3 +194,16 @@ def _lower_bounds(axes, cg, sg, ax, cb, sb) -> np.ndarray:
     D = (np.linalg.norm(axes.astype(np.float64), axis=1) * ax_len + np.abs(cg) * max(abs(cb_lo), abs(cb_hi))
          + np.abs(sg) * max(abs(sb_lo), abs(sb_hi)))
     return lo - 1e-5 - 1e-6 * (1.0 + D)
+
+
+def cone_edge_overlap(cones: np.ndarray, normals: np.ndarray) -> np.ndarray:
+    """Can a triangle's region meet a tile's cone, by its edges? numpy twin of ``vs_cone_edges_overlap``.
+
+    False where the whole cone lies outside one edge's half-space ``G . n >= 0``: ``n . axis < -sin g``
+    (``g`` the cone's half-angle, ramp margin included, so no pixel of the tile gets a non-zero mask);
+    always True for ``g >= 1.5`` rad (the bound needs ``g < pi / 2``). ``cones (T, 2, 4)`` from
+    :func:`tile_cones`, ``normals (P, 3, 3)`` unit edge normals -> ``(T, P)`` bool.
+    """
+    d = np.einsum("tc,pkc->tpk", cones[:, 0, :3], normals)
+    lim = -cones[:, 1, 1][:, None, None] - 1e-6
+    return (d >= lim).all(axis=-1) | (cones[:, 0, 3] >= 1.5)[:, None]

@@ -54,27 +54,77 @@ HSR_CODES = {"depth": 0, "front-to-back": 1, "sum": 2}
 RAMP_CODES = {"grad": 0, "fwidth": 1}
 
 
-def pack_primitives(prims) -> np.ndarray:
-    """``(P, 16, 4) float32`` records read by ``shaders/raster/fragment.glsl`` (layout there)."""
+PACK_ROWS = 4096  # primitives per packing block (a 1 MB block of records stays in cache)
+
+
+def pack_primitives(prims, out: np.ndarray | None = None) -> np.ndarray:
+    """``(P, 16, 4) float32`` records read by ``shaders/raster/fragment.glsl`` (layout there).
+
+    ``out``: an array of at least ``P`` records to fill (the rasterizer keeps one between frames: no
+    fresh 12 MB per frame); returned as ``out[:P]``. Filled in blocks of :data:`PACK_ROWS` primitives.
+    """
     P = len(prims)
-    q = np.zeros((P, PRIM_NQ, 4), dtype=np.float32)
-    q[:, 0] = prims.cap
-    q[:, 1:4, :3] = prims.n
-    q[:, 1:4, 3] = prims.elen
-    q[:, 4, 0], q[:, 4, 1], q[:, 4, 2], q[:, 4, 3] = prims.det, prims.rmin, prims.rmax, prims.kind
-    # bit k: triangle edge k ramped (boundary), clear: internal, hard; bit k + 3: fold; bit k + 6: the
-    # tie-break of the float32 edge normal (steps.tie_break), constant per primitive, so not per pixel
-    tie = tie_break(q[:, 1:4, :3])
-    q[:, 5, 0] = prims.soft + (tie.astype(np.int64) << np.arange(6, 9)).sum(axis=1)
-    q[:, 5, 1], q[:, 5, 2], q[:, 5, 3] = prims.width, prims.radius, prims.flags
-    q[:, 6, :3], q[:, 6, 3] = prims.pos[:, 0], prims.material
-    q[:, 7, :3] = prims.pos[:, 1]
-    q[:, 7, 3] = 1.0 / np.maximum(np.sqrt(np.maximum(1.0 - prims.cap[:, 3] ** 2, 0.0)), 1e-12)  # 1 / sin(cap radius)
-    q[:, 8:11, :3] = prims.color
-    q[:, 11:14, :3] = prims.normal
-    q[:, 8:14, 3] = prims.uv.reshape(P, 6)
-    q[:, 14:16, :3] = prims.tangent
-    return q
+    if out is None or len(out) < P:
+        out = np.empty((P, PRIM_NQ, 4), dtype=np.float32)
+    q_all = out[:P]
+    bits = np.array([1 << 6, 1 << 7, 1 << 8])
+    for a in range(0, P, PACK_ROWS):
+        b = min(a + PACK_ROWS, P)
+        q = q_all[a:b]
+        q[:, 0] = prims.cap[a:b]
+        q[:, 1:4, :3] = prims.n[a:b]
+        q[:, 1:4, 3] = prims.elen[a:b]
+        q[:, 4, 0], q[:, 4, 1], q[:, 4, 2], q[:, 4, 3] = prims.det[a:b], prims.rmin[a:b], prims.rmax[a:b], prims.kind[a:b]
+        # bit k: triangle edge k ramped (boundary), clear: internal, hard; bit k + 3: fold; bit k + 6: the
+        # tie-break of the float32 edge normal (steps.tie_break), constant per primitive, so not per pixel
+        tie = tie_break(q[:, 1:4, :3])
+        q[:, 5, 0] = prims.soft[a:b] + tie @ bits
+        q[:, 5, 1], q[:, 5, 2], q[:, 5, 3] = prims.width[a:b], prims.radius[a:b], prims.flags[a:b]
+        q[:, 6, :3], q[:, 6, 3] = prims.pos[a:b, 0], prims.material[a:b]
+        q[:, 7, :3] = prims.pos[a:b, 1]
+        s = np.sqrt(np.maximum(1.0 - prims.cap[a:b, 3] ** 2, 0.0))
+        q[:, 7, 3] = 1.0 / np.maximum(s, 1e-12)  # 1 / sin(cap radius)
+        q[:, 8:11, :3] = prims.color[a:b]
+        q[:, 11:14, :3] = prims.normal[a:b]
+        q[:, 8:14, 3] = prims.uv[a:b].reshape(b - a, 6)
+        q[:, 14:16, :3] = prims.tangent[a:b]
+        q[:, 14:16, 3] = 0.0
+    return q_all
+
+
+def raster_plan(counts: np.ndarray, chunk: int = 16) -> tuple[list, int]:
+    """The raster dispatches of one frame: ``([(program chunk, entries (E, 4) int32), ...], state slots)``.
+
+    Tile ``t``'s list of ``counts[t]`` entries goes in chunks of ``chunk`` and a last one of 4, 8 or
+    ``chunk`` entries (the smallest that holds the rest); an entry is ``(tile, state slot, first
+    entry, last?)``, the slot numbering the tiles of more than one chunk. Dispatches run in list
+    order: the k-th chunks of every tile after the (k-1)-th. Program chunk 0: the empty tiles (cleared).
+    """
+    counts = np.asarray(counts, dtype=np.int64)
+    n_chunks = -(-counts // chunk)
+    multi = np.flatnonzero(n_chunks > 1)
+    slot = np.full(len(counts), -1, np.int64)
+    slot[multi] = np.arange(len(multi))
+    sizes = [s for s in (4, 8) if s < chunk] + [chunk]
+    plan = []
+    empty = np.flatnonzero(counts == 0)
+    if len(empty):
+        plan.append((0, np.stack([empty, slot[empty], np.zeros_like(empty), np.ones_like(empty)], axis=1).astype(np.int32)))
+    for k in range(int(n_chunks.max(initial=0))):
+        t = np.flatnonzero(n_chunks > k)
+        rest = counts[t] - k * chunk
+        last = rest <= chunk
+        # full chunks that are not the last, then the last chunks by the smallest program that holds them
+        groups = [(chunk, t[~last], 0)]
+        lo = 0
+        for size in sizes:
+            groups.append((size, t[last & (rest > lo) & (rest <= size)], 1))
+            lo = size
+        for size, tt, is_last in groups:
+            if len(tt):
+                plan.append((size, np.stack([tt, slot[tt], np.full_like(tt, k * chunk), np.full_like(tt, is_last)],
+                                            axis=1).astype(np.int32)))
+    return plan, len(multi)
 
 
 def pack_materials(materials) -> tuple[np.ndarray, np.ndarray]:
@@ -327,7 +377,7 @@ class Rasterizer:
         eye = np.asarray(eye, dtype=np.float64).reshape(3)
         prims = build_primitives(scene, eye, cull_back=cull_back, by_kind=hsr != "front-to-back")
         P = len(prims)
-        rec = pack_primitives(prims)
+        self._pack = rec = pack_primitives(prims, out=getattr(self, "_pack", None))
         mats, texdata = pack_materials(scene.materials)
         lights = pack_lights(scene.lights, eye)
         tb = time.perf_counter()
@@ -398,37 +448,30 @@ class Rasterizer:
             rec_bufs[0].bind_to_storage_buffer(13)
         ctx.finish()
         t_bin = time.perf_counter()
-        # raster passes: pass k evaluates entries [k CHUNK, (k + 1) CHUNK) of the tiles whose list is longer
-        # than k CHUNK (the fine counts come back: 8 bytes a tile); tiles with an empty list are cleared
+        # raster passes: every tile's list in chunks of CHUNK and a last chunk of 4, 8 or CHUNK entries
+        # (the smallest program that holds it: a padded position costs as much as a primitive); the k-th
+        # chunks of all tiles go together, k in order (the state passes from chunk to chunk). The fine
+        # counts come back for this (8 bytes a tile); tiles with an empty list are cleared.
         if len(chain) == 1:
             counts = recs[0][:, 1].astype(np.int64)
         else:
             counts = np.frombuffer(rec_bufs[-1].read(), dtype=np.int32).reshape(-1, 2)[:self.n_tiles, 1].astype(np.int64)
-        multi = np.flatnonzero(counts > CHUNK)
-        slot = np.full(self.n_tiles, -1, np.int64)
-        slot[multi] = np.arange(len(multi))
-        n_pass = int(-(-counts.max(initial=0) // CHUNK))
-        entries = [np.flatnonzero(counts == 0)]
-        entries += [np.flatnonzero(counts > k * CHUNK) for k in range(n_pass)]
-        bases = np.concatenate([[0], np.cumsum([len(e) for e in entries])])
-        tiles = np.concatenate(entries)
-        pass_buf = self._buffer("pass_tiles", np.stack([tiles, slot[tiles]], axis=1).astype(np.int32))
+        plan, n_slots = raster_plan(counts, CHUNK)
+        pass_buf = self._buffer("pass_tiles", np.concatenate([e for _, e in plan]) if plan else np.zeros((1, 4), np.int32))
         pass_buf.bind_to_storage_buffer(14)
-        state_buf = self._reserve("state", 48 * self.tile * self.tile * max(len(multi), 1))
+        state_buf = self._reserve("state", 48 * self.tile * self.tile * max(n_slots, 1))
         state_buf.bind_to_storage_buffer(15)
-        if len(entries[0]):
-            clear = self._program("raster/raster_clear.comp", {"TILE": self.tile, "NEED_NORMAL": defines["NEED_NORMAL"]})
-            _set(clear, "size", (self.W, self.H))
-            _set(clear, "tiles_x", self.tiles_x)
-            _set(clear, "tile_base", 0)
-            clear.run(len(entries[0]))
-        rast = self._program("raster/raster.comp", {**defines, "CHUNK": CHUNK})
-        _set(rast, "size", (self.W, self.H))
-        _set(rast, "tiles_x", self.tiles_x)
-        for k in range(n_pass):
-            _set(rast, "pass_index", k)
-            _set(rast, "tile_base", int(bases[k + 1]))
-            rast.run(len(entries[k + 1]))
+        base = 0
+        for chunk, ent in plan:  # chunk 0: the clear pass of the empty tiles
+            if chunk == 0:
+                prog = self._program("raster/raster_clear.comp", {"TILE": self.tile, "NEED_NORMAL": defines["NEED_NORMAL"]})
+            else:
+                prog = self._program("raster/raster.comp", {**defines, "CHUNK": chunk})
+            _set(prog, "size", (self.W, self.H))
+            _set(prog, "tiles_x", self.tiles_x)
+            _set(prog, "tile_base", base)
+            prog.run(len(ent))
+            base += len(ent)
             ctx.memory_barrier()
         shading_ms = 0.0
         if any(m.shading == "phong" for m in scene.materials):
