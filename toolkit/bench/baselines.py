@@ -292,7 +292,7 @@ class CubeFaceBaseline:
         self.resample.run((self.width + 15) // 16, (self.height + 15) // 16)
 
     def read(self) -> Frame:
-        """Download the resampled frame."""
+        """Download the resampled frame (float32 views of the downloads, as the sphere rasterizer's)."""
         c = np.frombuffer(self.buf_out.read(), dtype=np.float32).reshape(self.height, self.width, 4)
         z = np.frombuffer(self.buf_z.read(), dtype=np.float32).reshape(self.height, self.width)
-        return Frame(color=c[..., :3].astype(np.float64), coverage=c[..., 3].astype(np.float64), depth=z.astype(np.float64))
+        return Frame(color=c[..., :3], coverage=c[..., 3], depth=z)

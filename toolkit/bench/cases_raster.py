@@ -119,8 +119,10 @@ def raster_scene(sc: ArrayScene):
 
 
 def frame_of(res) -> Frame:
-    return Frame(color=np.asarray(res.color, dtype=np.float64), coverage=np.asarray(res.coverage, dtype=np.float64),
-                 depth=np.asarray(res.depth, dtype=np.float64))
+    """The frame as the GL rasterizer returns it (float32 views, as the cube baseline's frame): no
+    per-frame float64 copies in the timed region (fresh 30 MB arrays cost 20-1500 ms of page faults
+    on the benchmark VM); :func:`accuracy` works in float64 on the sampled blocks."""
+    return Frame(color=res.color, coverage=res.coverage, depth=res.depth)
 
 
 def accuracy(fr: Frame, gt: Frame, valid: np.ndarray) -> dict:
@@ -149,14 +151,14 @@ def accuracy(fr: Frame, gt: Frame, valid: np.ndarray) -> dict:
 
 
 def _sphere_settings(quick: bool):
-    """``(step, hsr, tile, supersample)``: every step x HSR mode at tile 8 (the fastest tile here), tile 16
-    for pstep front to back, and 2x2 supersampling (the accuracy end)."""
+    """``(step, hsr, tile, supersample)``: every step x HSR mode at tile 8 (the fastest tile here), tile 4
+    for pstep depth, and 2x2 and 3x3 supersampling (the accuracy end)."""
     steps = ("bstep", "pstep", "gpstep")
     if quick:
-        return [("bstep", "depth", 8, 1), ("pstep", "depth", 8, 1), ("pstep", "front-to-back", 8, 1),
-                ("pstep", "front-to-back", 8, 2)]
+        return [("bstep", "depth", 8, 1), ("pstep", "depth", 8, 1), ("gpstep", "depth", 8, 1),
+                ("pstep", "depth", 8, 2)]
     return ([(s, h, 8, 1) for s in steps for h in ("depth", "front-to-back")]
-            + [("pstep", "front-to-back", 16, 1), ("pstep", "front-to-back", 8, 2)])
+            + [("pstep", "depth", 4, 1), ("pstep", "depth", 8, 2), ("pstep", "depth", 8, 3)])
 
 
 def _cube_settings(quick: bool):
