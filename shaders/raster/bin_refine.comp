@@ -30,8 +30,8 @@ void main() {
         for (int k = pr.x; k < pr.x + pr.y; ++k) {
             int p = plist[k];
             vec4 pb = pbin[p];
-            bool keep = vs_cone_cap_overlap(t0, t1, prim[p * PRIM_NQ].xyz, pb);
-            if (keep && edge_test != 0 && pb.w == 0.0) {  // pb.w: the kind (0: triangle)
+            bool keep = vs_cone_cap_overlap(t0, t1, pb);
+            if (keep && edge_test != 0 && pb.w >= 0.0) {  // a triangle
                 int b = p * PRIM_NQ;
                 keep = vs_cone_edges_overlap(t0, t1, prim[b + 1].xyz, prim[b + 2].xyz, prim[b + 3].xyz);
             }

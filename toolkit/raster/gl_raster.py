@@ -405,8 +405,10 @@ class Rasterizer:
             recs.append(rec_)
         t1 = time.perf_counter()
         prim_buf = self._buffer("prims", rec)
-        pbin = bins.astype(np.float32)
-        pbin[:, 3] = prims.kind  # the edge test of the finest level applies to triangles
+        # binning records (cap axis, b); b as -1 - b for lines and particles (no edge test)
+        pbin = np.empty((P, 4), np.float32)
+        pbin[:, :3] = prims.cap[:, :3]
+        pbin[:, 3] = np.where(prims.kind == TRI, bins[:, 2], -1.0 - bins[:, 2])
         pbin_buf = self._buffer("pbin", pbin)
         list_bufs = [self._buffer("list0", clist)]
         rec_bufs = [self._buffer("rec0", recs[0])]
