@@ -92,13 +92,14 @@ def pack_primitives(prims, out: np.ndarray | None = None) -> np.ndarray:
     return q_all
 
 
-def raster_plan(counts: np.ndarray, chunk: int = 16) -> tuple[list, int]:
+def raster_plan(counts: np.ndarray, chunk: int = 16, live: np.ndarray | None = None) -> tuple[list, int]:
     """The raster dispatches of one frame: ``([(program chunk, entries (E, 4) int32), ...], state slots)``.
 
     Tile ``t``'s list of ``counts[t]`` entries goes in chunks of ``chunk`` and a last one of 4, 8 or
     ``chunk`` entries (the smallest that holds the rest); an entry is ``(tile, state slot, first
     entry, last?)``, the slot numbering the tiles of more than one chunk. Dispatches run in list
-    order: the k-th chunks of every tile after the (k-1)-th. Program chunk 0: the empty tiles (cleared).
+    order: the k-th chunks of every tile after the (k-1)-th. Program chunk 0: the empty tiles (cleared);
+    ``live (T,) bool``: the tiles with a valid pixel (the others are cleared once per map, not per frame).
     """
     counts = np.asarray(counts, dtype=np.int64)
     n_chunks = -(-counts // chunk)
@@ -107,7 +108,7 @@ def raster_plan(counts: np.ndarray, chunk: int = 16) -> tuple[list, int]:
     slot[multi] = np.arange(len(multi))
     sizes = [s for s in (4, 8) if s < chunk] + [chunk]
     plan = []
-    empty = np.flatnonzero(counts == 0)
+    empty = np.flatnonzero((counts == 0) if live is None else (counts == 0) & live)
     if len(empty):
         plan.append((0, np.stack([empty, slot[empty], np.zeros_like(empty), np.ones_like(empty)], axis=1).astype(np.int32)))
     for k in range(int(n_chunks.max(initial=0))):
@@ -320,6 +321,19 @@ class Rasterizer:
             self._level_cones(len(self.levels) - 1, miter)
         # the map's largest pixel angle (the top level's tiles cover every pixel)
         self.pixel_angle = float(top[("cones", True)][:, 1, 2].max()) if top["n"] else 0.0
+        # tiles without a valid pixel never get a primitive: their output is cleared here, once per map
+        self.live_tiles = self._level_cones(0, True)[:, 0, 3] >= 0
+        every = np.arange(self.n_tiles)
+        ent = np.stack([every, np.full_like(every, -1), np.zeros_like(every), np.ones_like(every)], axis=1)
+        self._buffer("pass_tiles", ent.astype(np.int32)).bind_to_storage_buffer(14)
+        self.out_buf.bind_to_storage_buffer(7)
+        self.nrm_buf.bind_to_storage_buffer(8)
+        clear = self._program("raster/raster_clear.comp", {"TILE": self.tile, "NEED_NORMAL": 1})
+        _set(clear, "size", (self.W, self.H))
+        _set(clear, "tiles_x", self.tiles_x)
+        _set(clear, "tile_base", 0)
+        clear.run(self.n_tiles)
+        ctx.memory_barrier()
         return {"upload": 1e3 * (t1 - t0), "gpu": 1e3 * (time.perf_counter() - t1)}
 
     def _level_cones(self, k: int, miter: bool) -> np.ndarray:
@@ -458,7 +472,7 @@ class Rasterizer:
             counts = recs[0][:, 1].astype(np.int64)
         else:
             counts = np.frombuffer(rec_bufs[-1].read(), dtype=np.int32).reshape(-1, 2)[:self.n_tiles, 1].astype(np.int64)
-        plan, n_slots = raster_plan(counts, CHUNK)
+        plan, n_slots = raster_plan(counts, CHUNK, self.live_tiles)
         pass_buf = self._buffer("pass_tiles", np.concatenate([e for _, e in plan]) if plan else np.zeros((1, 4), np.int32))
         pass_buf.bind_to_storage_buffer(14)
         state_buf = self._reserve("state", 48 * self.tile * self.tile * max(n_slots, 1))
