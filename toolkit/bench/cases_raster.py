@@ -151,14 +151,14 @@ def accuracy(fr: Frame, gt: Frame, valid: np.ndarray) -> dict:
 
 
 def _sphere_settings(quick: bool):
-    """``(step, hsr, tile, supersample)``: every step x HSR mode at tile 8 (the fastest tile here), tile 4
-    for pstep depth, and 2x2 and 3x3 supersampling (the accuracy end)."""
+    """``(step, hsr, tile, supersample)``: every step x HSR mode at tile 8 (the fastest tile here; 4 and 16
+    were slower), and 2x2 and 3x3 supersampling (the accuracy end)."""
     steps = ("bstep", "pstep", "gpstep")
     if quick:
         return [("bstep", "depth", 8, 1), ("pstep", "depth", 8, 1), ("gpstep", "depth", 8, 1),
                 ("pstep", "depth", 8, 2)]
     return ([(s, h, 8, 1) for s in steps for h in ("depth", "front-to-back")]
-            + [("pstep", "depth", 4, 1), ("pstep", "depth", 8, 2), ("pstep", "depth", 8, 3)])
+            + [("pstep", "depth", 8, 2), ("pstep", "depth", 8, 3)])
 
 
 def _cube_settings(quick: bool):
