@@ -14,11 +14,14 @@ Per frame (:meth:`Rasterizer.render`):
 2. coarse binning in numpy (:func:`toolkit.raster.binning.coarse_lists`): ordered per-coarse-tile
    lists of the primitives whose bounding cap meets the tile's cone;
 3. ``bin_refine.comp`` once per finer level: one invocation per child tile filters its
-   parent's list, order preserved, no atomics or barriers;
-4. ``raster.comp``: one invocation per pixel, one workgroup per fine tile, evaluates only the
-   primitives of its tile's list, so the cost follows the covered pixels; the list is staged in
-   shared memory a chunk at a time (each record read once per tile, not once per pixel); front-to-back
-   mode stops a pixel once it is fully covered, and the tile once all its pixels are;
+   parent's list (cap against cone; at the finest level also the triangle's edges against the
+   cone), order preserved, no atomics or barriers;
+4. ``raster.comp``: one invocation per pixel, one workgroup per fine tile and chunk of its list
+   (:func:`raster_plan`: chunks of :data:`CHUNK`, the last one by a 4-, 8- or 16-entry program),
+   evaluates only the primitives of its tile's list, so the cost follows the covered pixels. The
+   chunk is staged in shared memory and evaluated in straight-line code (a read at one index for the
+   whole workgroup, outside loops, is one load on llvmpipe); the pixel's state goes from chunk to
+   chunk through a buffer. ``raster_clear.comp`` clears the live tiles with an empty list;
 5. ``shade.comp``: per-pixel lighting of Phong-shaded materials.
 
 Shaders are specialized per frame with ``#define`` s (step, hidden-surface mode, the primitive kinds
