@@ -7,7 +7,7 @@ import raster_helpers as rh
 from tolerances import EDGE_COVERAGE_MEAN, WATERTIGHT_COVERAGE
 from toolkit.raster import Mesh, Particles, Scene, load_scene, rasterize_reference
 from toolkit.raster.binning import coarse_lists, cone_cap_overlap, prim_bins, tile_cones
-from toolkit.raster.gl_raster import Rasterizer, pack_primitives, rasterize
+from toolkit.raster.gl_raster import PRIM_NQ, Rasterizer, pack_primitives, rasterize
 from toolkit.raster.primitives import build_primitives
 from toolkit.raster.reference import candidate_pairs
 from toolkit.raster.steps import delta_texture, map_derivatives
@@ -44,13 +44,29 @@ def test_map_prep_parity(gl_ctx, small_map, kind):
     assert np.all(dl[~ok] == 0)
 
 
+def _same_triangle(r, g, ref):
+    """Per pixel: the GL frame's winning record and the reference's are the same primitive. With the
+    triangles set up on the GPU the GL records are in another order than the reference's primitives:
+    they are compared by their eye-relative corners A and B (rows 6-7, float32 of the same float64)."""
+    if g.prims is not None:
+        return g.prim_id == ref.prim_id
+    grec = np.frombuffer(r._bufs["prims"].read(), np.float32).reshape(-1, PRIM_NQ, 4)
+    rrec = pack_primitives(ref.prims)
+    a = grec[np.maximum(g.prim_id, 0)][..., 6:8, :3]
+    b = rrec[np.maximum(ref.prim_id, 0)][..., 6:8, :3]
+    none_g, none_r = g.prim_id < 0, ref.prim_id < 0
+    return np.where(none_g | none_r, none_g & none_r, np.all(a == b, axis=(-1, -2)))
+
+
 @pytest.mark.parametrize("step", ["bstep", "pstep", "gpstep"])
-@pytest.mark.parametrize("hsr", ["depth", "front-to-back", "sum"])
-def test_parity_with_reference(gl_ctx, demo, small_map, step, hsr):
+@pytest.mark.parametrize("hsr,setup", [("depth", "cpu"), ("depth", "gpu"), ("front-to-back", "auto"), ("sum", "auto")])
+def test_parity_with_reference(gl_ctx, demo, small_map, step, hsr, setup):
     d, v = small_map
     ref = rasterize_reference(demo, d, v, EYE, step=step, hsr=hsr)
     with Rasterizer(gl_ctx, d, v, tile=8, coarse=2) as r:
-        g = r.render(demo, EYE, step, hsr)
+        g = r.render(demo, EYE, step, hsr, setup=setup)
+        same = _same_triangle(r, g, ref)
+    assert (g.prims is None) == (setup == "gpu")  # auto: the CPU in the front-to-back and sum modes
     n = v.sum()
     dc = np.abs(g.coverage - ref.coverage)
     if step == "bstep":
@@ -61,11 +77,11 @@ def test_parity_with_reference(gl_ctx, demo, small_map, step, hsr):
         assert np.percentile(dc, 99.9) <= COV_F32 and (dc > 0.05).sum() <= 0.002 * n
     dcol = np.abs(g.color - ref.color).max(axis=-1)
     assert (dcol > 1e-3).sum() <= 0.005 * n
-    both = (g.coverage > 0.5) & (ref.coverage > 0.5) & (g.prim_id == ref.prim_id)
+    both = (g.coverage > 0.5) & (ref.coverage > 0.5) & same
     assert both.sum() > 0.5 * n
     rel = np.abs(g.depth[both] - ref.depth[both]) / ref.depth[both]
     assert np.median(rel) <= DEPTH_F32 / 10 and np.percentile(rel, 99) <= 10 * DEPTH_F32 and rel.max() <= 1e-3  # weighted means at shared edges
-    assert (g.prim_id != ref.prim_id).sum() <= 0.01 * n
+    assert (~same).sum() <= 0.01 * n
     for a in (g.color, g.coverage, g.depth):
         assert np.isfinite(a).all()
 
@@ -324,8 +340,9 @@ def test_long_tile_lists_are_binned_finer_on_the_cpu(gl_ctx, demo, small_map, mo
     d, v = small_map
     with Rasterizer(gl_ctx, d, v, tile=8, coarse=2) as r:
         want = r.render(demo, EYE, "pstep", "depth")
-        top_max = max(int(np.diff(coarse_lists(r._level_cones(len(r.levels) - 1, True), want.prims.cap[:, :3],
-                                               prim_bins(want.prims, r.pixel_angle))[0]).max()), 1)
+        prims = r.render(demo, EYE, "pstep", "depth", setup="cpu").prims
+        top_max = max(int(np.diff(coarse_lists(r._level_cones(len(r.levels) - 1, True), prims.cap[:, :3],
+                                               prim_bins(prims, r.pixel_angle))[0]).max()), 1)
         monkeypatch.setattr(glr, "LOOP_LIMIT", top_max // 3)
         got = r.render(demo, EYE, "pstep", "depth")
         np.testing.assert_array_equal(got.coverage, want.coverage)

@@ -121,7 +121,7 @@ def register(app: typer.Typer) -> None:
                    f"{step}, {hsr}, {np.median(steady):.1f} ms/frame)")
         if timings is not None:
             doc = {"frame_ms": steady, "median_ms": float(np.median(steady)), "renderer": renderer,
-                   "triangles": sc.triangle_count, "primitives": int(len(res.prims)) if res.prims is not None else 0,
+                   "triangles": sc.triangle_count, "primitives": int(res.primitives if res.primitives is not None else len(res.prims)),
                    "pixels": int(valid.size), "valid_pixels": int(valid.sum()),
                    "size": [int(valid.shape[1]), int(valid.shape[0])], "step": step, "hsr": hsr, "tile": tile,
                    "supersample": supersample,

@@ -30,6 +30,7 @@ and attributes present): llvmpipe executes both sides of a divergent branch, so 
 
 from __future__ import annotations
 
+import dataclasses
 import time
 
 import numpy as np
@@ -38,6 +39,7 @@ from toolkit.errors import InputError
 from toolkit.gl import load_shader
 from toolkit.projection.base import small_pages
 from toolkit.raster.binning import MARGIN_MITER_PX, MARGIN_PX, coarse_lists, prim_bins
+from toolkit.raster.gpu_setup import GpuTriangleSetup, gpu_meshes
 from toolkit.raster.primitives import FLAG_BUMP, FLAG_NORMAL, FLAG_TEXTURE, LINE, PARTICLE, TRI, build_primitives
 from toolkit.raster.reference import check_options
 from toolkit.raster.steps import tie_break
@@ -55,6 +57,12 @@ SERIAL_CONE_PX = 128  # tile cones up to this size: one invocation per tile (2 x
 STEP_CODES = {"bstep": 0, "pstep": 1, "gpstep": 2}
 HSR_CODES = {"depth": 0, "front-to-back": 1, "sum": 2}
 RAMP_CODES = {"grad": 0, "fwidth": 1}
+#: where the triangles are set up: "auto" (the GPU for unlit and Phong meshes in the depth mode; the
+#: CPU in the front-to-back and sum modes, whose result depends on the primitives' front-to-back
+#: order: the accumulation, and which fragment's material lights a pixel), "gpu" (the same, an error in
+#: the other modes), "cpu" (:func:`build_primitives` for everything; the result carries the float64
+#: ``prims``)
+SETUP_MODES = ("auto", "gpu", "cpu")
 
 
 PACK_ROWS = 4096  # primitives per packing block (a 1 MB block of records stays in cache)
@@ -223,6 +231,7 @@ class Rasterizer:
         self.tile, self.coarse = tile, coarse
         self._programs: dict = {}
         self._bufs: dict = {}
+        self._gpu_setup: GpuTriangleSetup | None = None
         self._prep = load_shader(ctx, "raster/map_prep.comp", {"DELTA_KIND": 0 if delta_kind == "eq3a" else 1})
         # tile cones: one invocation per tile up to 128 px (2 x 16384 loop iterations), a workgroup per tile
         # above (llvmpipe's 65535-iteration limit and its costly barriers on many small workgroups)
@@ -382,7 +391,7 @@ class Rasterizer:
         return buf
 
     def render(self, scene, eye, step: str = "pstep", hsr: str = "depth", *, ramp: str = "grad",
-               miter: bool = True, cull_back: bool = False, readback: bool = True) -> RasterResult:
+               miter: bool = True, cull_back: bool = False, readback: bool = True, setup: str = "auto") -> RasterResult:
         """Rasterize one frame of ``scene`` seen from ``eye (3,)`` (world metres).
 
         Returns a :class:`RasterResult` (float32 arrays; ``prims`` the frame's primitives) with
@@ -390,24 +399,69 @@ class Rasterizer:
         (the per-pixel lighting pass alone, 0 without Phong materials) and ``readback``. ``readback=False`` leaves the arrays empty (for timing the GPU work).
         """
         check_options(step, hsr, ramp)
+        if setup not in SETUP_MODES:
+            raise InputError(f"setup {setup!r} (allowed: {', '.join(SETUP_MODES)})")
+        if setup == "gpu" and hsr != "depth":
+            raise InputError(f"setup 'gpu' with hsr {hsr!r} (allowed: depth): this mode needs the CPU's front-to-back sort")
         ctx = self.ctx
         t0 = time.perf_counter()
         eye = np.asarray(eye, dtype=np.float64).reshape(3)
-        prims = build_primitives(scene, eye, cull_back=cull_back, by_kind=hsr != "front-to-back")
-        P = len(prims)
+        # the GPU sets up the unlit and Phong meshes (the depth mode needs no sort); the CPU the rest
+        # (flat and Gouraud meshes are lit on the CPU; lines, particles), packed after them
+        gidx = gpu_meshes(scene) if setup != "cpu" and hsr == "depth" else []
+        if gidx:
+            g = set(gidx)
+            rest = dataclasses.replace(scene, meshes=[m for i, m in enumerate(scene.meshes) if i not in g])
+        else:
+            rest = scene
+        prims = build_primitives(rest, eye, cull_back=cull_back, by_kind=hsr != "front-to-back")
+        Pc = len(prims)
+        F = int(sum(len(scene.meshes[i].faces) for i in gidx))
+        P = F + Pc
         self._pack = rec = pack_primitives(prims, out=getattr(self, "_pack", None))
         mats, texdata = pack_materials(scene.materials)
         lights = pack_lights(scene.lights, eye)
-        tb = time.perf_counter()
         bins = prim_bins(prims, self.pixel_angle)
+        # binning records (cap axis, b); b as -1 - b for lines and particles (no edge test)
+        pbin = np.empty((Pc, 4), np.float32)
+        pbin[:, :3] = prims.cap[:, :3]
+        pbin[:, 3] = np.where(prims.kind == TRI, bins[:, 2], -1.0 - bins[:, 2])
+        prim_buf = self._reserve("prims", 4 * PRIM_NQ * 4 * max(P, 1))
+        pbin_buf = self._reserve("pbin", 16 * max(P, 1))
+        if Pc:
+            prim_buf.write(rec.tobytes(), offset=4 * PRIM_NQ * 4 * F)
+            pbin_buf.write(pbin.tobytes(), offset=16 * F)
+        tg = time.perf_counter()
+        gflags, n_drawn = 0, Pc
+        if F:
+            if self._gpu_setup is None:
+                self._gpu_setup = GpuTriangleSetup(ctx)
+            _, gbin, drawn, gflags, gb_all = self._gpu_setup.run(scene, eye, prim_buf, pbin_buf, cull_back=cull_back,
+                                                                 idx=gidx)
+            kept = np.flatnonzero(drawn)
+            n_drawn += len(kept)
+            bg = gb_all[kept]
+            gb = np.zeros((len(kept), 4))
+            gb[:, 0], gb[:, 1], gb[:, 2] = np.cos(bg), np.sin(bg), bg
+            ids = np.concatenate([kept, F + np.arange(Pc)]).astype(np.int32)
+            bin_axes = np.concatenate([gbin[kept, :3], prims.cap[:, :3].astype(np.float32)])
+            bin_rec = np.concatenate([gb, bins])
+        else:
+            ids, bin_axes, bin_rec = None, prims.cap[:, :3], bins
+        tb = time.perf_counter()
+
+        def top_lists(k):
+            off, lst = coarse_lists(self._level_cones(k, miter), bin_axes, bin_rec)
+            return off, (lst if ids is None else ids[lst])
+
         # the CPU bins the top level; a GPU invocation then walks one parent list, so no list may be
         # longer than llvmpipe's 65535 loop iterations per invocation: bin finer levels on the CPU too
         # until every list fits
         k_top = len(self.levels) - 1
-        coff, clist = coarse_lists(self._level_cones(k_top, miter), prims.cap[:, :3], bins)
+        coff, clist = top_lists(k_top)
         while k_top > 0 and int(np.diff(coff).max(initial=0)) > LOOP_LIMIT:
             k_top -= 1
-            coff, clist = coarse_lists(self._level_cones(k_top, miter), prims.cap[:, :3], bins)
+            coff, clist = top_lists(k_top)
         if int(np.diff(coff).max(initial=0)) > LOOP_LIMIT:
             raise InputError(f"{int(np.diff(coff).max())} primitives overlap one {self.tile}-px tile of the map "
                              f"(at most {LOOP_LIMIT}: llvmpipe's loop limit); use a smaller tile or fewer primitives")
@@ -422,12 +476,6 @@ class Rasterizer:
             caps.append(cap)
             recs.append(rec_)
         t1 = time.perf_counter()
-        prim_buf = self._buffer("prims", rec)
-        # binning records (cap axis, b); b as -1 - b for lines and particles (no edge test)
-        pbin = np.empty((P, 4), np.float32)
-        pbin[:, :3] = prims.cap[:, :3]
-        pbin[:, 3] = np.where(prims.kind == TRI, bins[:, 2], -1.0 - bins[:, 2])
-        pbin_buf = self._buffer("pbin", pbin)
         list_bufs = [self._buffer("list0", clist)]
         rec_bufs = [self._buffer("rec0", recs[0])]
         for k in range(1, len(recs)):
@@ -442,8 +490,8 @@ class Rasterizer:
             buf.bind_to_storage_buffer(b)
         defines = {"STEP": STEP_CODES[step], "RAMP": RAMP_CODES[ramp], "MITER": int(bool(miter)),
                    "HSR": HSR_CODES[hsr], "TILE": self.tile}
-        kinds = set(np.unique(prims.kind).tolist())
-        fl = int(np.bitwise_or.reduce(prims.flags)) if P else 0
+        kinds = set(np.unique(prims.kind).tolist()) | ({TRI} if n_drawn > Pc else set())
+        fl = (int(np.bitwise_or.reduce(prims.flags)) if Pc else 0) | gflags
         defines.update({"HAS_TRI": int(TRI in kinds), "HAS_LINE": int(LINE in kinds),
                         "HAS_PARTICLE": int(PARTICLE in kinds), "NEED_TEX": int(bool(fl & FLAG_TEXTURE)),
                         "NEED_NORMAL": int(bool(fl & FLAG_NORMAL)), "NEED_BUMP": int(bool(fl & FLAG_BUMP))})
@@ -511,9 +559,13 @@ class Rasterizer:
         timings["setup_only"] = 1e3 * (tb - t0)
         timings["gpu_binning"] = 1e3 * (t_bin - t2)
         timings["coarse_binning"] = 1e3 * (t1 - tb)
+        timings["gpu_setup"] = 1e3 * (tb - tg)
+        # with GPU-set-up meshes the records are the GPU's (faces in mesh order, then the CPU's
+        # primitives): no float64 Primitives to index, only their count
+        prims_out = prims if not F else None
         if not readback:
             timings["readback"] = 0.0
-            return RasterResult(np.zeros((0, 0, 3)), np.zeros((0, 0)), np.zeros((0, 0)), prims=prims,
+            return RasterResult(np.zeros((0, 0, 3)), np.zeros((0, 0)), np.zeros((0, 0)), prims=prims_out, primitives=n_drawn,
                                 timings_ms=timings)
         # one download; colour, coverage and depth are views into it (no copies), ids and barycentrics
         # are unpacked when first asked for
@@ -523,7 +575,8 @@ class Rasterizer:
             out = np.empty((self.H, self.W, 2, 4), np.float32)
         self.out_buf.read_into(out)
         res = GLRasterResult(color=out[..., 0, :3], coverage=out[..., 0, 3], depth=out[..., 1, 0],
-                             fragment=out[..., 1, :], prims=prims, timings_ms=timings)
+                             fragment=out[..., 1, :], prims=prims_out, timings_ms=timings,
+                             primitives=n_drawn)
         if self.supersample > 1:
             res = box_resolve(res, self.valid, self.supersample)
         res.timings_ms["readback"] = 1e3 * (time.perf_counter() - t3)
@@ -540,6 +593,9 @@ class Rasterizer:
             p.release()
         self._bufs.clear()
         self._programs.clear()
+        if self._gpu_setup is not None:
+            self._gpu_setup.release()
+            self._gpu_setup = None
 
     def __enter__(self):
         return self

@@ -22,7 +22,11 @@ class RasterResult:
     bary : (H, W, 3)
         Barycentrics ``(b_A, b_B, b_C)`` of that fragment (triangles), relative to ``prims.pos``.
     prims : toolkit.raster.primitives.Primitives or None
-        The primitives of the frame, in the order ``prim_id`` indexes.
+        The primitives of the frame, in the order ``prim_id`` indexes (None where the GPU set up the
+        triangles: ``prim_id`` then indexes the GPU's records, the meshes' faces in order, then the
+        CPU's primitives).
+    primitives : int or None
+        How many primitives were drawn (after culling).
     timings_ms : dict
         Per-stage wall times (GL path).
     """
@@ -34,6 +38,7 @@ class RasterResult:
     bary: np.ndarray | None = None
     prims: object = None
     timings_ms: dict = dataclasses.field(default_factory=dict)
+    primitives: int | None = None
 
 
 class GLRasterResult(RasterResult):
@@ -45,10 +50,11 @@ class GLRasterResult(RasterResult):
         ``(r, prim id, b_A, b_B)`` per pixel as ``raster.comp`` writes it (id -1: no fragment).
     """
 
-    def __init__(self, color, coverage, depth, fragment, prims=None, timings_ms=None):
+    def __init__(self, color, coverage, depth, fragment, prims=None, timings_ms=None, primitives=None):
         self._fragment = fragment
         self._prim_id = self._bary = None
-        super().__init__(color=color, coverage=coverage, depth=depth, prims=prims, timings_ms=timings_ms or {})
+        super().__init__(color=color, coverage=coverage, depth=depth, prims=prims, timings_ms=timings_ms or {},
+                         primitives=primitives)
 
     def _unpack(self) -> None:
         from toolkit.projection.base import small_pages
@@ -108,7 +114,7 @@ def box_resolve(res: RasterResult, sample_valid: np.ndarray, n: int) -> RasterRe
         color=(col.sum(axis=2) / nv[..., None]).astype(np.float32),
         coverage=(cov.sum(axis=2) / nv).astype(np.float32),
         depth=np.where(nh > 0, (dep * hit).sum(axis=2) / np.maximum(nh, 1), 0.0).astype(np.float32),
-        prims=res.prims, timings_ms=dict(res.timings_ms))
+        prims=res.prims, timings_ms=dict(res.timings_ms), primitives=res.primitives)
     if res.prim_id is not None:
         best = np.argmax(cov, axis=2)[..., None]
         out.prim_id = np.take_along_axis(blocks(res.prim_id), best, axis=2)[..., 0]

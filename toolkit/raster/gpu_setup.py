@@ -1,0 +1,209 @@
+"""Triangle setup on the GPU: the per-frame work of :func:`toolkit.raster.primitives.build_primitives`
+for the meshes whose material needs no lighting on the CPU (``unlit`` and ``phong``), in two compute
+passes (``shaders/raster/setup_tri.comp``, ``setup_soft.comp``), the same formulas in float64.
+
+Per frame only the eye-relative vertices go up (``V - eye``, subtracted in float64 on the CPU: nothing is
+lost far from the origin) and the binning records and per-face states come back (20 bytes a face).
+What does not depend on the eye is uploaded once per mesh content (:class:`_Static`): the faces, the
+edge adjacency (:func:`toolkit.raster.primitives._topology`), the attribute rows 8-15 of the records in
+the stored winding (colours times the material colour, normals, uvs, tangents).
+
+The records stay in the meshes' face order, culled faces included (their lists never name them), not
+sorted front to back: the depth mode does not need the sort (its result depends on the order only
+where two fragments tie exactly in depth), and the fold edges that depend on it compare the two faces'
+sort keys (centroid distance, ties by face index), as the CPU's stable sort orders them. The
+front-to-back and sum modes need the sorted order (the accumulation; which fragment's material lights
+a pixel) and keep the CPU setup.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from toolkit.gl import load_shader
+from toolkit.raster.primitives import FLAG_BUMP, FLAG_NORMAL, FLAG_TEXTURE, _tangents, _topology
+
+GPU_SHADINGS = ("unlit", "phong")  # flat and gouraud are lit per face / per vertex on the CPU
+ATTR_ROWS = 8  # record rows 8-15
+
+
+def gpu_meshes(scene) -> list[int]:
+    """Indices of the meshes of ``scene`` that the GPU sets up (non-empty, ``unlit`` or ``phong``)."""
+    return [i for i, m in enumerate(scene.meshes)
+            if len(m.faces) and scene.materials[m.material].shading in GPU_SHADINGS]
+
+
+def mesh_flags(mesh, mat) -> tuple[int, bool, bool]:
+    """``(flags, uses uvs, face normals)`` of a mesh as :func:`build_primitives` sets them."""
+    flags = FLAG_NORMAL if mat.shading == "phong" else 0
+    uv = mesh.uvs is not None and (mat.texture is not None or mat.bump is not None)
+    if uv and mat.texture is not None:
+        flags |= FLAG_TEXTURE
+    if uv and mat.bump is not None and flags & FLAG_NORMAL:
+        flags |= FLAG_BUMP
+    return flags, uv, bool(flags & FLAG_NORMAL) and mesh.normals is None
+
+
+def attribute_rows(mesh, mat) -> np.ndarray:
+    """``(F, 8, 4) float32``: record rows 8-15 of every face in the stored winding (see
+    :func:`toolkit.raster.gl_raster.pack_primitives`)."""
+    faces = np.asarray(mesh.faces, dtype=np.int64)
+    F = len(faces)
+    flags, uv, face_normal = mesh_flags(mesh, mat)
+    out = np.zeros((F, ATTR_ROWS, 4), np.float32)
+    base = np.asarray(mat.color, dtype=np.float64)
+    if mesh.colors is not None:
+        out[:, 0:3, :3] = np.asarray(mesh.colors, dtype=np.float64)[faces] * base
+    else:
+        out[:, 0:3, :3] = base
+    world = np.asarray(mesh.vertices, dtype=np.float64)[faces]
+    if flags & FLAG_NORMAL:
+        if face_normal:
+            out[:, 3:6, :3] = np.cross(world[:, 1] - world[:, 0], world[:, 2] - world[:, 0])[:, None]
+        else:
+            out[:, 3:6, :3] = np.asarray(mesh.normals, dtype=np.float64)[faces]
+    if uv:
+        uvs = np.asarray(mesh.uvs, dtype=np.float64)[faces]
+        out[:, 0:6, 3] = uvs.reshape(F, 6)
+        if flags & FLAG_BUMP:
+            out[:, 6:8, :3] = _tangents(world, uvs)
+    return out
+
+
+@dataclasses.dataclass
+class _Static:
+    """What one set of meshes uploads once: faces, adjacency codes, attribute rows, per-face meta."""
+
+    token: tuple
+    checks: list  # (array, copy) pairs compared each frame
+    n_faces: int
+    n_verts: int
+    vert_off: list
+    flags: int
+    bufs: dict
+
+    def release(self):
+        for b in self.bufs.values():
+            b.release()
+
+
+class GpuTriangleSetup:
+    """The two setup passes and the static per-mesh buffers of one GL context."""
+
+    def __init__(self, ctx):
+        self.ctx = ctx
+        self._tri = load_shader(ctx, "raster/setup_tri.comp")
+        self._soft = load_shader(ctx, "raster/setup_soft.comp")
+        self._static: _Static | None = None
+        self._frame: dict = {}
+        self._rel = np.zeros((0, 3))
+
+    # -- static part ----------------------------------------------------------------------------------
+    def _token(self, scene, idx):
+        parts = []
+        for i in idx:
+            m = scene.meshes[i]
+            mat = scene.materials[m.material]
+            code = _topology(m.faces, m.vertices)[2]  # identity changes with the faces' or vertices' content
+            parts.append((id(code), m.material, tuple(mat.color), mat.shading, mat.texture is not None,
+                          mat.bump is not None, m.colors is None, m.normals is None, m.uvs is None))
+        return tuple(parts)
+
+    def _still_valid(self, token) -> bool:
+        s = self._static
+        return s is not None and s.token == token and all(
+            a.shape == c.shape and np.array_equal(a, c) for a, c in s.checks)
+
+    def _prepare(self, scene, idx) -> _Static:
+        token = self._token(scene, idx)
+        if self._still_valid(token):
+            return self._static
+        if self._static is not None:
+            self._static.release()
+        faces, codes, attrs, metas, checks, vert_off = [], [], [], [], [], []
+        f0 = v0 = 0
+        flags_all = 0
+        for i in idx:
+            m = scene.meshes[i]
+            mat = scene.materials[m.material]
+            f = np.asarray(m.faces, dtype=np.int64)
+            code = _topology(m.faces, m.vertices)[2].reshape(-1)
+            faces.append(f + v0)
+            codes.append(np.where(code >= 0, code + 2 * f0, -2))
+            attrs.append(attribute_rows(m, mat))
+            flags, _, face_normal = mesh_flags(m, mat)
+            flags_all |= flags
+            metas.append(np.full(len(f), m.material | (flags << 16) | (int(face_normal) << 24), np.int64))
+            for a in (m.colors, m.normals, m.uvs):
+                if a is not None:
+                    checks.append((a, np.array(a, copy=True)))
+            vert_off.append(v0)
+            f0 += len(f)
+            v0 += len(m.vertices)
+        ctx = self.ctx
+        bufs = {"faces": ctx.buffer(np.concatenate(faces).astype(np.int32).tobytes()),
+                "code": ctx.buffer(np.concatenate(codes).astype(np.int32).tobytes()),
+                "attr": ctx.buffer(np.concatenate(attrs).tobytes()),
+                "meta": ctx.buffer(np.concatenate(metas).astype(np.int32).tobytes()),
+                "rel": ctx.buffer(reserve=max(24 * v0, 16)),
+                "state": ctx.buffer(reserve=max(4 * f0, 16)),
+                "key": ctx.buffer(reserve=max(8 * f0, 16)),
+                "capsin": ctx.buffer(reserve=max(4 * f0, 16))}
+        self._static = _Static(token, checks, f0, v0, vert_off, flags_all, bufs)
+        self._rel = np.empty((v0, 3))
+        return self._static
+
+    # -- per frame --------------------------------------------------------------------------------------
+    def run(self, scene, eye, prim_buf, pbin_buf, *, cull_back: bool = False, idx=None):
+        """Set up the meshes ``idx`` (default :func:`gpu_meshes`) seen from ``eye (3,)`` into the first
+        ``F`` records of ``prim_buf`` and binning records of ``pbin_buf`` (both large enough).
+
+        Returns ``(F, pbin (F, 4) float32, drawn (F,) bool, flags, b (F,) float64)``: the binning
+        records (cap axis, cap angle ``b``) come back for the coarse binning on the CPU (``b`` is
+        computed there, in float64, and written back); ``drawn`` marks the faces kept (not culled nor
+        degenerate); ``flags`` the union of the meshes' attribute flags.
+        """
+        idx = gpu_meshes(scene) if idx is None else idx
+        st = self._prepare(scene, idx)
+        F = st.n_faces
+        if F == 0:
+            return 0, np.zeros((0, 4), np.float32), np.zeros(0, bool), 0, np.zeros(0)
+        eye = np.asarray(eye, dtype=np.float64).reshape(3)
+        rel = self._rel
+        for i, v0 in zip(idx, st.vert_off):
+            v = scene.meshes[i].vertices
+            np.subtract(v, eye, out=rel[v0:v0 + len(v)])  # in float64, before anything goes to float32
+        b = st.bufs
+        b["rel"].write(rel.tobytes())
+        for binding, buf in ((0, b["rel"]), (1, b["faces"]), (2, prim_buf), (3, b["code"]), (4, pbin_buf),
+                             (5, b["state"]), (6, b["key"]), (7, b["attr"]), (8, b["meta"]), (9, b["capsin"])):
+            buf.bind_to_storage_buffer(binding)
+        groups = -(-F // 64)
+        self._tri["n_faces"].value = F
+        self._tri["cull_back"].value = int(bool(cull_back))
+        self._tri.run(groups)
+        self.ctx.memory_barrier()
+        self._soft["n_faces"].value = F
+        self._soft.run(groups)
+        self.ctx.memory_barrier()
+        pbin = np.frombuffer(pbin_buf.read(size=16 * F), dtype=np.float32).reshape(F, 4).copy()
+        sn = np.frombuffer(b["capsin"].read(size=4 * F), dtype=np.float32).astype(np.float64)
+        drawn = (np.frombuffer(b["state"].read(size=4 * F), dtype=np.int32) & 1).astype(bool)
+        # the cap angle: float64 atan2 of the float32 sine and cosine (relative error ~1e-7), widened
+        # by 1e-6 relative so that it is never below the float64 angle (conservative binning)
+        bcap = np.arctan2(sn, pbin[:, 3].astype(np.float64))
+        bcap *= 1.0 + 1e-6
+        bcap += 1e-9
+        np.minimum(bcap, np.pi, out=bcap)
+        pbin[:, 3] = bcap
+        pbin_buf.write(pbin.tobytes())
+        return F, pbin, drawn, st.flags, bcap
+
+    def release(self):
+        if self._static is not None:
+            self._static.release()
+            self._static = None
+        self._tri.release()
+        self._soft.release()
