@@ -13,6 +13,7 @@ layout(std430, binding = 6) readonly buffer Keys { double key[]; };
 layout(std430, binding = 7) readonly buffer Attr { vec4 attr[]; };      // (F, 8) rows 8-15, stored winding
 layout(std430, binding = 8) readonly buffer Meta { int fmeta[]; };      // material | flags << 16 | face normal << 24
 uniform int n_faces;
+uniform int all_rows;  // 0: rows 11-15 are zero for every face here and nothing reads them (no normals, uvs)
 #define PRIM_NQ 16
 
 bool tie_break(vec3 n) { return n.x > 0.0 || (n.x == 0.0 && (n.y > 0.0 || (n.y == 0.0 && n.z > 0.0))); }
@@ -56,6 +57,8 @@ void main() {
         c2.w = uvc.x; m0.w = uvc.y; m1.w = uvb.x; m2.w = uvb.y;
     }
     prim[o + 8] = c0; prim[o + 9] = c1; prim[o + 10] = c2;
-    prim[o + 11] = m0; prim[o + 12] = m1; prim[o + 13] = m2;
-    prim[o + 14] = attr[a + 6]; prim[o + 15] = attr[a + 7];
+    if (all_rows != 0) {  // rows 11-15: normals, the uvs of B and C, tangents (zero for unlit meshes without uvs)
+        prim[o + 11] = m0; prim[o + 12] = m1; prim[o + 13] = m2;
+        prim[o + 14] = attr[a + 6]; prim[o + 15] = attr[a + 7];
+    }
 }

@@ -88,6 +88,12 @@ void main() {
     bool fl = det_hat < 0.0lf;
     bool keep = abs(det_hat) > DET_EPS && la > 0.0lf && lb > 0.0lf && lc > 0.0lf;
     if (cull_back != 0) keep = keep && fl;  // front faces have det < 0 in the stored winding
+    if (!keep) {  // culled: nothing else is read for it (its key, records and cap stay unset)
+        state[f] = int(fl) << 1;
+        pbin[f] = vec4(0.0, 0.0, 0.0, 1.0);
+        capsin[f] = 0.0;
+        return;
+    }
     if (fl) {  // drawn with det > 0: B and C swapped
         dvec3 t = B; B = C; C = t;
         t = bh; bh = ch; ch = t;
@@ -108,10 +114,9 @@ void main() {
     double s_len;
     dvec3 s_hat = unit3(S, s_len);
     ok = ok && s_len > 0.0lf;
-    keep = keep && ok;
     int meta = fmeta[f];
-    state[f] = int(keep) | (int(fl) << 1);
-    if (!keep) {
+    state[f] = int(ok) | (int(fl) << 1);
+    if (!ok) {  // the miter cap is degenerate (collinear corners): culled
         pbin[f] = vec4(0.0, 0.0, 0.0, 1.0);
         capsin[f] = 0.0;
         return;

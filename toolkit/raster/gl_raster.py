@@ -433,11 +433,12 @@ class Rasterizer:
             pbin_buf.write(pbin.tobytes(), offset=16 * F)
         tg = time.perf_counter()
         gflags, n_drawn = 0, Pc
+        fl_cpu = int(np.bitwise_or.reduce(prims.flags)) if Pc else 0
         if F:
             if self._gpu_setup is None:
                 self._gpu_setup = GpuTriangleSetup(ctx)
             _, gbin, drawn, gflags, gb_all = self._gpu_setup.run(scene, eye, prim_buf, pbin_buf, cull_back=cull_back,
-                                                                 idx=gidx)
+                                                                 idx=gidx, other_flags=fl_cpu)
             kept = np.flatnonzero(drawn)
             n_drawn += len(kept)
             bg = gb_all[kept]
@@ -491,7 +492,7 @@ class Rasterizer:
         defines = {"STEP": STEP_CODES[step], "RAMP": RAMP_CODES[ramp], "MITER": int(bool(miter)),
                    "HSR": HSR_CODES[hsr], "TILE": self.tile}
         kinds = set(np.unique(prims.kind).tolist()) | ({TRI} if n_drawn > Pc else set())
-        fl = (int(np.bitwise_or.reduce(prims.flags)) if Pc else 0) | gflags
+        fl = fl_cpu | gflags
         defines.update({"HAS_TRI": int(TRI in kinds), "HAS_LINE": int(LINE in kinds),
                         "HAS_PARTICLE": int(PARTICLE in kinds), "NEED_TEX": int(bool(fl & FLAG_TEXTURE)),
                         "NEED_NORMAL": int(bool(fl & FLAG_NORMAL)), "NEED_BUMP": int(bool(fl & FLAG_BUMP))})

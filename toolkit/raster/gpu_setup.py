@@ -156,9 +156,11 @@ class GpuTriangleSetup:
         return self._static
 
     # -- per frame --------------------------------------------------------------------------------------
-    def run(self, scene, eye, prim_buf, pbin_buf, *, cull_back: bool = False, idx=None):
+    def run(self, scene, eye, prim_buf, pbin_buf, *, cull_back: bool = False, idx=None, other_flags: int = 0):
         """Set up the meshes ``idx`` (default :func:`gpu_meshes`) seen from ``eye (3,)`` into the first
         ``F`` records of ``prim_buf`` and binning records of ``pbin_buf`` (both large enough).
+        ``other_flags``: the attribute flags of the frame's other primitives; where neither they nor
+        these meshes need normals or uvs, rows 11-15 are not written (nothing reads them).
 
         Returns ``(F, pbin (F, 4) float32, drawn (F,) bool, flags, b (F,) float64)``: the binning
         records (cap axis, cap angle ``b``) come back for the coarse binning on the CPU (``b`` is
@@ -186,6 +188,7 @@ class GpuTriangleSetup:
         self._tri.run(groups)
         self.ctx.memory_barrier()
         self._soft["n_faces"].value = F
+        self._soft["all_rows"].value = int(bool(st.flags or other_flags))
         self._soft.run(groups)
         self.ctx.memory_barrier()
         pbin = np.frombuffer(pbin_buf.read(size=16 * F), dtype=np.float32).reshape(F, 4).copy()
