@@ -212,10 +212,17 @@ float vs_fragment(VsRec R, vec3 G, vec3 dx, vec3 dy, float delta, out bool insid
     return 0.0;
 }
 
+// the kind of primitive p (a constant where the frame has triangles only: no per-pixel gather)
+#if HAS_LINE || HAS_PARTICLE
+#define VS_KIND(p) int(prim[(p) * PRIM_NQ + 4].w)
+#else
+#define VS_KIND(p) 0
+#endif
+
 // colour (base, before per-pixel lighting) and normal of a fragment; only what the flags ask for
 void vs_fragment_attrs(int p, vec3 G, float r, vec3 bary, out vec3 color, out vec3 normal) {
     int b = p * PRIM_NQ;
-    int kind = int(prim[b + 4].w);
+    int kind = VS_KIND(p);
     vec4 q5 = prim[b + 5];
     int flags = int(q5.w);
     int mi = int(prim[b + 6].w);

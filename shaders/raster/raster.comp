@@ -5,7 +5,7 @@
 //
 // A workgroup handles one chunk of up to CHUNK entries of one tile's list: pass_tiles holds
 // (tile, state slot, first entry, last chunk?) per workgroup. The host splits every list into chunks
-// of 16 and a last chunk of 4, 8 or 16 (a program per CHUNK: padding costs as much as a primitive)
+// of CHUNK (32) and a last chunk of 4, 8, 16 or 32 (a program per CHUNK: padding costs as much as a primitive)
 // and dispatches the k-th chunks of all tiles together, in order of k. The workgroup first copies the chunk's test rows into shared memory (one primitive per
 // invocation), then every pixel evaluates the chunk in straight-line code (unrolled, no loop): on
 // llvmpipe a read at one index for the whole workgroup outside any loop or branch is a single load,
@@ -149,6 +149,7 @@ void main() {
     VS_STEP4(0)
 #elif CHUNK == 32
     VS_STEP16(0) VS_STEP16(16)
+
 #else
 #error "CHUNK: 4, 8, 16 or 32"
 #endif
@@ -172,7 +173,7 @@ void main() {
         int win = have_in ? best_in : best_any;
         if (win >= 0) {
             float r = have_in ? best_in_r : best_any_r;
-            vec3 bary = vs_bary(have_in ? best_in_e : best_any_e, int(prim[win * PRIM_NQ + 4].w));
+            vec3 bary = vs_bary(have_in ? best_in_e : best_any_e, VS_KIND(win));
             vec3 c, nn;
             vs_fragment_attrs(win, G, r, bary, c, nn);
             float cov = min(1.0, msum);

@@ -369,13 +369,13 @@ def test_a_non_finite_map_direction_is_an_invalid_pixel(gl_ctx, demo, small_map)
 def test_edge_binning_and_chunked_passes_change_no_pixel(gl_ctx, demo, small_map, monkeypatch, hsr):
     """The finest level's edge test only drops (tile, triangle) pairs that cannot touch a pixel, and
     carrying the state between raster passes of CHUNK primitives is exact: the frame does not change
-    with either (CHUNK 4: up to dozens of passes per tile, 16 the default)."""
+    with either (CHUNK 4: up to dozens of passes per tile, 16, and 32 the default)."""
     import toolkit.raster.gl_raster as glr
 
     d, v = small_map
     frames, pairs = {}, {}
     with Rasterizer(gl_ctx, d, v, tile=8, coarse=2) as r:
-        for edge, chunk in ((False, 16), (True, 16), (True, 4)):
+        for edge, chunk in ((False, 16), (True, 16), (True, 4), (True, 32)):
             monkeypatch.setattr(glr, "EDGE_TEST", edge)
             monkeypatch.setattr(glr, "CHUNK", chunk)
             f = r.render(demo, EYE, "pstep", hsr)
@@ -385,7 +385,7 @@ def test_edge_binning_and_chunked_passes_change_no_pixel(gl_ctx, demo, small_map
             if chunk == 4:
                 assert rec[:, 1].max() > 8 * chunk  # many passes for some tiles
     assert pairs[True, 16] < 0.95 * pairs[False, 16]
-    for key in ((True, 16), (True, 4)):
+    for key in ((True, 16), (True, 4), (True, 32)):
         for a, b in zip(frames[False, 16], frames[key]):
             np.testing.assert_array_equal(a, b)
 
@@ -417,25 +417,49 @@ def test_edge_binning_is_conservative_and_matches_its_twin(demo, small_map):
     assert kept < 0.95 * cap[:, tri].sum()
 
 
-def test_raster_plan_chunks_every_list_in_order():
+@pytest.mark.parametrize("chunk", [16, 32])
+def test_raster_plan_chunks_every_list_in_order(chunk):
     from toolkit.raster.gl_raster import raster_plan
 
-    counts = np.array([0, 3, 16, 17, 40, 5, 9, 0])
-    plan, n_slots = raster_plan(counts, 16)
-    assert n_slots == 2  # the tiles of 17 and 40 entries
+    counts = np.array([0, 3, 16, 17, 40, 5, 9, 0, 70])
+    plan, n_slots = raster_plan(counts, chunk)
+    assert n_slots == int((counts > chunk).sum())  # the tiles of more than one chunk
     seen = {t: [] for t in range(len(counts))}
-    for chunk, ent in plan:
+    for size, ent in plan:
         for tile, slot, first, last in ent.tolist():
-            assert (slot >= 0) == (counts[tile] > 16)
+            assert (slot >= 0) == (counts[tile] > chunk)
             n = counts[tile] - first
-            if chunk == 0:
+            if size == 0:
                 assert counts[tile] == 0
                 continue
-            assert 0 < min(n, 16) <= chunk and (last == 1) == (n <= chunk)
-            assert chunk == 16 or n <= chunk
+            assert 0 < min(n, chunk) <= size and (last == 1) == (n <= chunk)
+            assert size == chunk or n <= size
             seen[tile].append((first, last))
     for t, c in enumerate(counts):  # chunks in order, covering the list once
         firsts = [f for f, _ in seen[t]]
-        assert firsts == list(range(0, int(c), 16)) and (not seen[t] or seen[t][-1][1] == 1)
+        assert firsts == list(range(0, int(c), chunk)) and (not seen[t] or seen[t][-1][1] == 1)
     sizes = {tuple(row): c for c, e in plan for row in e.tolist()}
+    # the last chunk goes to the smallest program that holds it: 4, 8, 16 or chunk entries
     assert sizes[(1, -1, 0, 1)] == 4 and sizes[(5, -1, 0, 1)] == 8 and sizes[(6, -1, 0, 1)] == 16
+    if chunk == 32:
+        assert sizes[(3, -1, 0, 1)] == 32 and sizes[(4, 0, 32, 1)] == 8 and sizes[(8, 1, 64, 1)] == 8
+
+
+def test_tiles_a_frame_leaves_empty_are_cleared(gl_ctx, small_map):
+    """Only the tiles the previous frame wrote are cleared when a frame leaves them empty: after an
+    object moves (or the scene empties), the frame equals a fresh rasterizer's."""
+    d, v = small_map
+    V, F = rh.icosphere(2, radius=0.6, center=(3.0, 1.0, 1.0))
+    near = Scene(meshes=[Mesh(V, F)])
+    moved = Scene(meshes=[Mesh(V + np.array([0.0, -2.5, 0.0]), F)])
+    with Rasterizer(gl_ctx, d, v, tile=8) as r:
+        a = r.render(near, EYE, "pstep", "depth")
+        assert a.coverage.sum() > 20
+        b = r.render(moved, EYE, "pstep", "depth")
+        e = r.render(Scene(), EYE, "pstep", "depth")
+    with Rasterizer(gl_ctx, d, v, tile=8) as fresh:
+        want = fresh.render(moved, EYE, "pstep", "depth")
+    assert ((a.coverage > 0) & (want.coverage == 0)).sum() > 20  # pixels the move leaves empty
+    for x, y in ((b.coverage, want.coverage), (b.color, want.color), (b.depth, want.depth), (b.prim_id, want.prim_id)):
+        np.testing.assert_array_equal(x, y)
+    assert e.coverage.max() == 0 and e.color.max() == 0 and (e.prim_id == -1).all()

@@ -17,11 +17,12 @@ Per frame (:meth:`Rasterizer.render`):
    parent's list (cap against cone; at the finest level also the triangle's edges against the
    cone), order preserved, no atomics or barriers;
 4. ``raster.comp``: one invocation per pixel, one workgroup per fine tile and chunk of its list
-   (:func:`raster_plan`: chunks of :data:`CHUNK`, the last one by a 4-, 8- or 16-entry program),
+   (:func:`raster_plan`: chunks of :data:`CHUNK`, the last one by a 4-, 8-, 16- or 32-entry program),
    evaluates only the primitives of its tile's list, so the cost follows the covered pixels. The
    chunk is staged in shared memory and evaluated in straight-line code (a read at one index for the
    whole workgroup, outside loops, is one load on llvmpipe); the pixel's state goes from chunk to
-   chunk through a buffer. ``raster_clear.comp`` clears the live tiles with an empty list;
+   chunk through a buffer. ``raster_clear.comp`` clears the tiles with an empty list that the previous
+   frame wrote;
 5. ``shade.comp``: per-pixel lighting of Phong-shaded materials.
 
 Shaders are specialized per frame with ``#define`` s (step, hidden-surface mode, the primitive kinds
@@ -50,8 +51,14 @@ PRIM_NQ = 16
 #: llvmpipe ends a shader invocation's loops after 65535 iterations in all (its loop limiter); every
 #: list one invocation walks must be shorter (GPUs have no such limit)
 LOOP_LIMIT = 65_000
-#: primitives per raster pass (raster.comp evaluates a chunk in straight-line code)
-CHUNK = 16
+#: primitives per raster pass (raster.comp evaluates a chunk in straight-line code). 32: a tile of
+#: 17-32 primitives takes one workgroup, not two (llvmpipe pays about 4-5 us per 8x8 workgroup before
+#: any test: staging, barrier, map loads, state); the raster passes of the fisheye benchmark frame took
+#: 64 against 74 ms, mirror dome 94 against 107 ms (64 was slower: 159 ms). The front-to-back and sum
+#: modes fetch every fragment's attributes: 32 unrolled copies of that code took LLVM minutes to
+#: compile (textures, bump maps), so they keep 16
+CHUNK = 32
+CHUNK_ATTRS = 16
 EDGE_TEST = True
 SERIAL_CONE_PX = 128  # tile cones up to this size: one invocation per tile (2 x 128^2 iterations < the limit)
 STEP_CODES = {"bstep": 0, "pstep": 1, "gpstep": 2}
@@ -106,18 +113,19 @@ def pack_primitives(prims, out: np.ndarray | None = None) -> np.ndarray:
 def raster_plan(counts: np.ndarray, chunk: int = 16, live: np.ndarray | None = None) -> tuple[list, int]:
     """The raster dispatches of one frame: ``([(program chunk, entries (E, 4) int32), ...], state slots)``.
 
-    Tile ``t``'s list of ``counts[t]`` entries goes in chunks of ``chunk`` and a last one of 4, 8 or
-    ``chunk`` entries (the smallest that holds the rest); an entry is ``(tile, state slot, first
+    Tile ``t``'s list of ``counts[t]`` entries goes in chunks of ``chunk`` and a last one of 4, 8, 16
+    or ``chunk`` entries (the smallest that holds the rest); an entry is ``(tile, state slot, first
     entry, last?)``, the slot numbering the tiles of more than one chunk. Dispatches run in list
     order: the k-th chunks of every tile after the (k-1)-th. Program chunk 0: the empty tiles (cleared);
-    ``live (T,) bool``: the tiles with a valid pixel (the others are cleared once per map, not per frame).
+    ``live (T,) bool``: the tiles that may need it (the rasterizer passes those with a valid pixel that
+    the previous frame wrote; the others are clear already).
     """
     counts = np.asarray(counts, dtype=np.int64)
     n_chunks = -(-counts // chunk)
     multi = np.flatnonzero(n_chunks > 1)
     slot = np.full(len(counts), -1, np.int64)
     slot[multi] = np.arange(len(multi))
-    sizes = [s for s in (4, 8) if s < chunk] + [chunk]
+    sizes = [s for s in (4, 8, 16) if s < chunk] + [chunk]
     plan = []
     empty = np.flatnonzero((counts == 0) if live is None else (counts == 0) & live)
     if len(empty):
@@ -336,6 +344,9 @@ class Rasterizer:
         self.pixel_angle = float(top[("cones", True)][:, 1, 2].max()) if top["n"] else 0.0
         # tiles without a valid pixel never get a primitive: their output is cleared here, once per map
         self.live_tiles = self._level_cones(0, True)[:, 0, 3] >= 0
+        # tiles whose output a frame wrote: the next frame clears those of them it leaves empty (a tile
+        # empty frame after frame, the sky around an object, is cleared once)
+        self._dirty = np.zeros(self.n_tiles, bool)
         every = np.arange(self.n_tiles)
         ent = np.stack([every, np.full_like(every, -1), np.zeros_like(every), np.ones_like(every)], axis=1)
         self._buffer("pass_tiles", ent.astype(np.int32)).bind_to_storage_buffer(14)
@@ -517,7 +528,7 @@ class Rasterizer:
             rec_bufs[0].bind_to_storage_buffer(13)
         ctx.finish()
         t_bin = time.perf_counter()
-        # raster passes: every tile's list in chunks of CHUNK and a last chunk of 4, 8 or CHUNK entries
+        # raster passes: every tile's list in chunks of CHUNK and a last chunk of 4, 8, 16 or CHUNK entries
         # (the smallest program that holds it: a padded position costs as much as a primitive); the k-th
         # chunks of all tiles go together, k in order (the state passes from chunk to chunk). The fine
         # counts come back for this (8 bytes a tile); tiles with an empty list are cleared.
@@ -525,7 +536,8 @@ class Rasterizer:
             counts = recs[0][:, 1].astype(np.int64)
         else:
             counts = np.frombuffer(rec_bufs[-1].read(), dtype=np.int32).reshape(-1, 2)[:self.n_tiles, 1].astype(np.int64)
-        plan, n_slots = raster_plan(counts, CHUNK, self.live_tiles)
+        plan, n_slots = raster_plan(counts, CHUNK if hsr == "depth" else min(CHUNK, CHUNK_ATTRS), self.live_tiles & self._dirty)
+        self._dirty = counts > 0
         pass_buf = self._buffer("pass_tiles", np.concatenate([e for _, e in plan]) if plan else np.zeros((1, 4), np.int32))
         pass_buf.bind_to_storage_buffer(14)
         state_buf = self._reserve("state", 48 * self.tile * self.tile * max(n_slots, 1))
