@@ -2,7 +2,7 @@ import json
 
 from toolkit.bench.plots import pareto_front, plot_error_vs_time
 from toolkit.bench.report import markdown_table, render_markdown, write_run
-from toolkit.bench.runner import time_it
+from toolkit.bench.runner import time_it, time_round_robin
 
 
 def test_pareto_front_keeps_only_undominated_points():
@@ -17,6 +17,14 @@ def test_time_it_counts_runs_and_orders_stats():
     assert len(calls) == 7
     assert len(t.runs_ms) == 5
     assert t.min_ms <= t.median_ms <= t.max_ms
+
+
+def test_round_robin_interleaves_the_methods_after_their_warmups():
+    calls = []
+    t = time_round_robin({"a": lambda: calls.append("a"), "b": lambda: calls.append("b")}, repeat=3,
+                         warmup={"a": 2, "b": 0})
+    assert calls == ["a", "a"] + ["a", "b"] * 3  # warm-ups first, then one run of each per round
+    assert set(t) == {"a", "b"} and len(t["a"].runs_ms) == 3 and len(t["b"].runs_ms) == 3
 
 
 def test_markdown_and_json_written(tmp_path):

@@ -19,7 +19,7 @@ import numpy as np
 
 from toolkit.bench.baselines import (CubeFaceBaseline, Frame, interpolate_map, interpolate_map_at, raycast_render,
                                      subpixel_offsets)
-from toolkit.bench.runner import time_it
+from toolkit.bench.runner import time_it, time_round_robin
 from toolkit.bench.scenes import ArrayScene, bench_scene
 
 TIMING_SIZE = (1280, 720)
@@ -252,20 +252,29 @@ def raster_methods(ctx, cfg) -> list[dict]:
         gt = raycast_blocks(sc, wl, GT_GRID, ys, xs)
         methods = Methods(ctx, wl, sc, cfg.quick)
         rows = []
-        for family, label, args in _all_methods(cfg.quick):
-            heavy = family == "raycast" and args[0] >= 4
-            last = {}
+        # every method but the heavy ray casts (4 and 16 spp, seconds a frame) is timed round-robin, one
+        # run of each per round (time_round_robin): a slow phase of the shared VM hits all of them alike
+        listed = _all_methods(cfg.quick)
+        last: dict = {}
+        fns, warm = {}, {}
+        for family, label, args in listed:
+            def run(family=family, args=args, label=label):
+                last[label] = _call(methods, family, args)
 
-            def run(family=family, args=args, last=last):
-                last["frame"] = _call(methods, family, args)
-
+            fns[label] = run
             # the ray caster has nothing to compile or warm: its first (1 spp) run warms the process
-            warm = 0 if family == "raycast" and args[0] > 1 else cfg.warmup
-            t = time_it(run, repeat=cfg.repeat, warmup=warm, budget_s=60 if heavy else 120)
+            warm[label] = 0 if family == "raycast" and args[0] > 1 else cfg.warmup
+        heavy = {label for family, label, args in listed if family == "raycast" and args[0] >= 4}
+        timings = time_round_robin({k: f for k, f in fns.items() if k not in heavy}, repeat=cfg.repeat,
+                                   warmup={k: w for k, w in warm.items() if k not in heavy})
+        for label in heavy:
+            timings[label] = time_it(fns[label], repeat=cfg.repeat, warmup=warm[label], budget_s=60)
+        for family, label, args in listed:
+            t = timings[label]
             if family == "raycast":  # per pixel independent: the sampled pixels alone give the same values
                 fr_b = raycast_blocks(sc, wl, args[0], ys, xs)
             else:
-                fr_b = take_blocks(last["frame"], ys, xs)
+                fr_b = take_blocks(last[label], ys, xs)
             acc = accuracy(fr_b, gt, valid_b)
             rows.append({"method": label, "family": family, "median_ms": t.median_ms,
                          "min–max": f"{t.min_ms:.0f}–{t.max_ms:.0f}", "runs": len(t.runs_ms), **acc})
@@ -281,7 +290,10 @@ def raster_methods(ctx, cfg) -> list[dict]:
         sections.append({
             "id": f"raster_{slug}",
             "title": f"Rasterization methods — {wl.name} map, {sc.n_triangles} triangles",
-            "intro": f"ms/frame (with readback to numpy) at {w}x{h}. Accuracy of the same {w}x{h} frames on "
+            "intro": f"ms/frame (with readback to numpy) at {w}x{h}, timed round-robin: after the warm-up runs "
+                     f"each of {cfg.repeat} rounds runs every method once, so that the shared machine's slow "
+                     "phases hit all methods alike (the 4 and 16 spp ray casts, seconds a frame, are timed on "
+                     "their own). Accuracy of the same {w}x{h} frames on "
                      f"{ys.shape[0]} random {BLOCK_PX}x{BLOCK_PX} blocks ({int(valid_b.sum())} valid pixels, the "
                      f"same blocks for every method) against ray casting at {GT_GRID}x{GT_GRID} samples per "
                      "pixel (for the baked map the sub-pixel directions are bilinear in the map); measuring at "

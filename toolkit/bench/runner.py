@@ -67,3 +67,31 @@ def time_it(
         if budget_s is not None and i >= 4 and time.perf_counter() - start_all > budget_s:
             break
     return Timing(runs)
+
+
+def time_round_robin(
+    fns: dict[str, Callable[[], object]],
+    *,
+    repeat: int = 5,
+    warmup: dict[str, int] | int = 1,
+    sync: Callable[[], object] | None = None,
+) -> dict[str, Timing]:
+    """Time several callables in rounds: after their warm-up calls, each round runs every callable once,
+    in order, ``repeat`` rounds. On a machine whose load changes over tens of seconds (a shared VM),
+    a slow phase then hits every method alike instead of the few that ran during it, so the medians
+    compare methods fairly. ``warmup``: calls per key (a dict) or for all; ``sync`` as in :func:`time_it`.
+    """
+    for key, fn in fns.items():
+        for _ in range(warmup.get(key, 1) if isinstance(warmup, dict) else warmup):
+            fn()
+            if sync is not None:
+                sync()
+    runs: dict[str, list[float]] = {key: [] for key in fns}
+    for _ in range(repeat):
+        for key, fn in fns.items():
+            t0 = time.perf_counter()
+            fn()
+            if sync is not None:
+                sync()
+            runs[key].append((time.perf_counter() - t0) * 1e3)
+    return {key: Timing(r) for key, r in runs.items()}
