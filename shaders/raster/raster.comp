@@ -149,7 +149,6 @@ void main() {
     VS_STEP4(0)
 #elif CHUNK == 32
     VS_STEP16(0) VS_STEP16(16)
-
 #else
 #error "CHUNK: 4, 8, 16 or 32"
 #endif

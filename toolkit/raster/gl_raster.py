@@ -9,8 +9,11 @@ margins (1.5 px with the miter test, 3.5 px without), all on the GPU (numpy twin
 
 Per frame (:meth:`Rasterizer.render`):
 
-1. float64 setup on the CPU (:func:`toolkit.raster.primitives.build_primitives`: the eye is
-   subtracted in float64, triangles oriented, sorted front to back), packed to float32;
+1. float64 setup: the unlit and Phong meshes on the GPU in the depth mode
+   (:class:`toolkit.raster.gpu_setup.GpuTriangleSetup`: the eye subtracted in float64 on the CPU, then
+   the same formulas in float64 compute passes, records in face order); everything else on the CPU
+   (:func:`toolkit.raster.primitives.build_primitives`: triangles oriented, sorted front to back),
+   packed to float32 after them;
 2. coarse binning in numpy (:func:`toolkit.raster.binning.coarse_lists`): ordered per-coarse-tile
    lists of the primitives whose bounding cap meets the tile's cone;
 3. ``bin_refine.comp`` once per finer level: one invocation per child tile filters its
