@@ -524,7 +524,7 @@ class Rasterizer:
             _set(binp, "parent_x", parent["nx"])
             _set(binp, "factor", self.coarse)
             _set(binp, "edge_test", int(k == len(chain) - 1 and EDGE_TEST))
-            binp.run(-(-child["n"] // 64))
+            binp.run(-(-parent["n"] * self.coarse ** 2 // 64))  # one invocation per (parent, child slot)
             ctx.memory_barrier()
         if len(chain) == 1:
             list_bufs[0].bind_to_storage_buffer(12)
