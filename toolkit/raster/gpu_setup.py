@@ -77,6 +77,7 @@ class _Static:
     """What one set of meshes uploads once: faces, adjacency codes, attribute rows, per-face meta."""
 
     token: tuple
+    codes: list  # the adjacency arrays the token names by id: held, so that no new array takes their id
     checks: list  # (array, copy) pairs compared each frame
     n_faces: int
     n_verts: int
@@ -151,7 +152,8 @@ class GpuTriangleSetup:
                 "state": ctx.buffer(reserve=max(4 * f0, 16)),
                 "key": ctx.buffer(reserve=max(8 * f0, 16)),
                 "capsin": ctx.buffer(reserve=max(4 * f0, 16))}
-        self._static = _Static(token, checks, f0, v0, vert_off, flags_all, bufs)
+        held = [_topology(scene.meshes[i].faces, scene.meshes[i].vertices)[2] for i in idx]
+        self._static = _Static(token, held, checks, f0, v0, vert_off, flags_all, bufs)
         self._rel = np.empty((v0, 3))
         return self._static
 
