@@ -32,7 +32,11 @@ layout(std430, binding = 1) readonly buffer Deriv { vec4 deriv[]; };
 layout(std430, binding = 12) readonly buffer FineLists { int flist[]; };
 layout(std430, binding = 13) readonly buffer FineOff { ivec2 fine[]; };
 layout(std430, binding = 14) readonly buffer PassTiles { ivec4 pass_tiles[]; };  // (tile, state slot, first, last)
-layout(std430, binding = 15) buffer State { vec4 state[]; };  // 3 per pixel of a multi-pass tile
+#if HSR == 0
+layout(std430, binding = 15) buffer State { uvec4 state[]; };  // per pixel of a multi-pass tile: (msum, key, id, 0)
+#else
+layout(std430, binding = 15) buffer State { vec4 state[]; };   // 3 per pixel of a multi-pass tile
+#endif
 layout(std430, binding = 7) writeonly buffer Out { vec4 outbuf[]; };      // (rgb premultiplied, coverage), (r, id, bA, bB)
 layout(std430, binding = 8) writeonly buffer OutN { vec4 outnrm[]; };     // (normal, 0)
 uniform ivec2 size;
@@ -47,19 +51,23 @@ uniform int tile_base;       // this dispatch's entries in pass_tiles start here
 
 // one primitive of the chunk (k: a constant); positions past the chunk's end contribute nothing
 #if HSR == 0
+// the depth test keeps one key per pixel: the fragment's distance r (>= 0) with the sign bit set where the
+// pixel centre is not inside it, so one unsigned minimum finds the nearest fragment that covers the
+// centre, else the nearest of all (ties: the first in list order); its edge weights are recomputed
+// from the winner's record at the end (two selects a primitive, not ten)
 #define VS_STEP(k) { \
     VsRec R = vs_rec(k); \
-    int q = s_id[k]; \
     bool ins; \
     float r; \
     vec3 ew; \
     float m = VS_EVAL(R, G, d0.xyz, d1.xyz, d0.w, ins, r, ew); \
+    int q = s_id[k];  /* read outside any select: one load, not one a lane */ \
     m = (k) < n ? m : 0.0; \
-    if (m > 0.0) { \
-        msum += m; \
-        if (ins && r < best_in_r) { best_in_r = r; best_in = q; best_in_e = ew; } \
-        if (r < best_any_r) { best_any_r = r; best_any = q; best_any_e = ew; } \
-    } }
+    uint key = (floatBitsToUint(r) & 0x7fffffffu) | (ins ? 0u : 0x80000000u); \
+    bool win = m > 0.0 && key < best_key; \
+    msum += m; \
+    best_key = win ? key : best_key; \
+    best = win ? q : best; }
 #elif HSR == 1
 #define VS_STEP(k) { \
     VsRec R = vs_rec(k); \
@@ -111,7 +119,7 @@ void main() {
     int n = clamp(fl.y - first, 0, CHUNK);
     bool last = entry.w != 0;
     int li = int(gl_LocalInvocationIndex);
-    int st = 3 * (entry.y * TILE * TILE + li);  // this pixel's state (entry.y >= 0: a tile of several chunks)
+    int st = (HSR == 0 ? 1 : 3) * (entry.y * TILE * TILE + li);  // this pixel's state (entry.y >= 0: a tile of several chunks)
     if (li < n) {
         int q = flist[fl.x + first + li];
         int b = q * PRIM_NQ;
@@ -121,13 +129,12 @@ void main() {
     memoryBarrierShared();
     barrier();
 #if HSR == 0
-    float msum = 0.0, best_in_r = 3.0e38, best_any_r = 3.0e38;
-    int best_in = -1, best_any = -1;
-    vec3 best_in_e = vec3(0.0), best_any_e = vec3(0.0);  // their edge weights
+    float msum = 0.0;
+    uint best_key = 0xffffffffu;
+    int best = -1;
     if (first > 0 && in_map) {
-        vec4 s0 = state[st], s1 = state[st + 1], s2 = state[st + 2];
-        msum = s0.x; best_in_r = s0.y; best_in = floatBitsToInt(s0.z); best_any_r = s0.w;
-        best_in_e = vec3(s1.xy, s2.y); best_any_e = vec3(s1.zw, s2.z); best_any = floatBitsToInt(s2.x);
+        uvec4 s0 = state[st];
+        msum = uintBitsToFloat(s0.x); best_key = s0.y; best = int(s0.z);
     }
 #else
     float mb = 0.0, racc = 0.0, best_w = 0.0;
@@ -155,9 +162,7 @@ void main() {
     if (!in_map) return;
     if (!last) {  // more passes follow for this tile: keep the state
 #if HSR == 0
-        state[st] = vec4(msum, best_in_r, intBitsToFloat(best_in), best_any_r);
-        state[st + 1] = vec4(best_in_e.xy, best_any_e.xy);
-        state[st + 2] = vec4(intBitsToFloat(best_any), best_in_e.z, best_any_e.z, 0.0);
+        state[st] = uvec4(floatBitsToUint(msum), best_key, uint(best), 0u);
 #else
         state[st] = vec4(cacc, mb);
         state[st + 1] = vec4(nacc, racc);
@@ -168,16 +173,17 @@ void main() {
     vec4 o0 = vec4(0.0), o1 = vec4(0.0, -1.0, 0.0, 0.0), o2 = vec4(0.0);
     if (valid) {
 #if HSR == 0
-        bool have_in = best_in >= 0;
-        int win = have_in ? best_in : best_any;
-        if (win >= 0) {
-            float r = have_in ? best_in_r : best_any_r;
-            vec3 bary = vs_bary(have_in ? best_in_e : best_any_e, VS_KIND(win));
+        if (best >= 0) {
+            float r = uintBitsToFloat(best_key & 0x7fffffffu);
+            int b = best * PRIM_NQ;
+            vec4 n1 = prim[b + 1], n2 = prim[b + 2], n3 = prim[b + 3];  // the winner's edge weights, as vs_frag_tri
+            vec3 ew = vec3(dot(G, n1.xyz) * n1.w, dot(G, n2.xyz) * n2.w, dot(G, n3.xyz) * n3.w);
+            vec3 bary = vs_bary(ew, VS_KIND(best));
             vec3 c, nn;
-            vs_fragment_attrs(win, G, r, bary, c, nn);
+            vs_fragment_attrs(best, G, r, bary, c, nn);
             float cov = min(1.0, msum);
             o0 = vec4(c * cov, cov);
-            o1 = vec4(r, float(win), bary.xy);
+            o1 = vec4(r, float(best), bary.xy);
             o2 = vec4(nn, 0.0);
         }
 #else
