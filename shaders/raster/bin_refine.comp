@@ -12,6 +12,24 @@ layout(std430, binding = 5) readonly buffer ParentLists { int plist[]; };
 layout(std430, binding = 6) readonly buffer ParentRec { ivec2 parent[]; };  // (offset, count)
 layout(std430, binding = 12) writeonly buffer ChildLists { int clist[]; };
 layout(std430, binding = 13) buffer ChildRec { ivec2 child[]; };            // (offset preset, count)
+// TEXFETCH 1: the per-entry reads (parent list, binning record, edge normals) through buffer textures
+// viewing the same buffers (toolkit/gl/buffer_texture.py: llvmpipe fetches texels without a per-lane
+// loop); 0: the SSBOs
+#ifndef TEXFETCH
+#define TEXFETCH 0
+#endif
+#if TEXFETCH
+layout(binding = 5) uniform samplerBuffer t_prim;
+layout(binding = 6) uniform samplerBuffer t_pbin;
+layout(binding = 7) uniform isamplerBuffer t_plist;
+#define PLIST(k) texelFetch(t_plist, k).x
+#define PBIN(p) texelFetch(t_pbin, p)
+#define PRIM(i) texelFetch(t_prim, i)
+#else
+#define PLIST(k) plist[k]
+#define PBIN(p) pbin[p]
+#define PRIM(i) prim[i]
+#endif
 uniform int n_child;
 uniform int child_x;
 uniform int parent_x;
@@ -35,12 +53,12 @@ void main() {
     int n = 0;
     if (t0.w >= 0.0) {
         for (int k = pr.x; k < pr.x + pr.y; ++k) {
-            int p = plist[k];
-            vec4 pb = pbin[p];
+            int p = PLIST(k);
+            vec4 pb = PBIN(p);
             bool keep = vs_cone_cap_overlap(t0, t1, pb);
             if (keep && edge_test != 0 && pb.w >= 0.0) {  // a triangle
                 int b = p * PRIM_NQ;
-                keep = vs_cone_edges_overlap(t0, t1, prim[b + 1].xyz, prim[b + 2].xyz, prim[b + 3].xyz);
+                keep = vs_cone_edges_overlap(t0, t1, PRIM(b + 1).xyz, PRIM(b + 2).xyz, PRIM(b + 3).xyz);
             }
             if (keep) clist[off + n++] = p;
         }

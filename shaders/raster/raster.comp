@@ -42,6 +42,26 @@ layout(std430, binding = 8) writeonly buffer OutN { vec4 outnrm[]; };     // (no
 uniform ivec2 size;
 uniform int tiles_x;
 uniform int tile_base;       // this dispatch's entries in pass_tiles start here
+// TEXFETCH 1: the per-invocation reads of the map, its derivatives, the list and the staged records
+// through buffer textures viewing the same buffers (toolkit/gl/buffer_texture.py); 0: the SSBOs
+#ifndef TEXFETCH
+#define TEXFETCH 0
+#endif
+#if TEXFETCH
+layout(binding = 5) uniform samplerBuffer t_prim;
+layout(binding = 7) uniform isamplerBuffer t_flist;
+layout(binding = 3) uniform samplerBuffer t_map;
+layout(binding = 4) uniform samplerBuffer t_deriv;
+#define MAP_PX(i) texelFetch(t_map, i)
+#define DERIV(i) texelFetch(t_deriv, i)
+#define FLIST(i) texelFetch(t_flist, i).x
+#define PRIM_ROW(i) texelFetch(t_prim, i)
+#else
+#define MAP_PX(i) map_px[i]
+#define DERIV(i) deriv[i]
+#define FLIST(i) flist[i]
+#define PRIM_ROW(i) prim[i]
+#endif
 
 #if HAS_TRI && !HAS_LINE && !HAS_PARTICLE
 #define VS_EVAL vs_frag_tri   // triangles only: no dispatch on the kind
@@ -109,11 +129,11 @@ void main() {
     // every invocation stays to the barrier; pixels past the map's edge only stage
     bool in_map = pxy.x < size.x && pxy.y < size.y;
     int pix = pxy.y * size.x + pxy.x;
-    vec4 mp = in_map ? map_px[pix] : vec4(0.0);
+    vec4 mp = in_map ? MAP_PX(pix) : vec4(0.0);
     bool valid = mp.w > 0.5;
     vec3 G = mp.xyz;
-    vec4 d0 = in_map ? deriv[2 * pix] : vec4(0.0);
-    vec4 d1 = in_map ? deriv[2 * pix + 1] : vec4(0.0);
+    vec4 d0 = in_map ? DERIV(2 * pix) : vec4(0.0);
+    vec4 d1 = in_map ? DERIV(2 * pix + 1) : vec4(0.0);
     ivec2 fl = fine[tile];
     int first = entry.z;
     int n = clamp(fl.y - first, 0, CHUNK);
@@ -121,10 +141,10 @@ void main() {
     int li = int(gl_LocalInvocationIndex);
     int st = (HSR == 0 ? 1 : 3) * (entry.y * TILE * TILE + li);  // this pixel's state (entry.y >= 0: a tile of several chunks)
     if (li < n) {
-        int q = flist[fl.x + first + li];
+        int q = FLIST(fl.x + first + li);
         int b = q * PRIM_NQ;
         s_id[li] = q;
-        for (int j = 0; j < REC_ROWS; ++j) s_rec[li * REC_ROWS + j] = prim[b + j];
+        for (int j = 0; j < REC_ROWS; ++j) s_rec[li * REC_ROWS + j] = PRIM_ROW(b + j);
     }
     memoryBarrierShared();
     barrier();

@@ -143,3 +143,24 @@ def test_gpu_static_buffers_follow_the_meshes(gl_ctx, rng):
     np.testing.assert_allclose(a.color[inside], 0.25, atol=1e-6)
     np.testing.assert_allclose(b.color[inside], 0.75, atol=1e-6)
     assert np.all(c.depth[inside] < 0.55 * b.depth[inside])
+
+
+@pytest.mark.parametrize("step", ["bstep", "pstep", "gpstep"])
+def test_buffer_texture_reads_give_the_same_frames(gl_ctx, step):
+    """Binning and raster passes reading through buffer textures (toolkit/gl/buffer_texture.py) or
+    the SSBOs: bit-identical frames (the same data, only the load path differs)."""
+    from toolkit.gl import buffer_texture
+
+    if not buffer_texture.available(gl_ctx):
+        pytest.skip("no GL 4.5 buffer textures in this context")
+    demo = load_scene("builtin:demo")
+    d, v = rh.MapMaker(rh.fisheye_dirs, (96, 72), fov_deg=200.0).map()
+    eye = np.array([0.0, 0.0, 1.2])
+    frames = []
+    for bt in (False, True):
+        with Rasterizer(gl_ctx, d, v, tile=8, buffer_textures=bt) as r:
+            frames.append(r.render(demo, eye, step, "depth"))
+    a, b = frames
+    assert a.coverage.max() > 0.5
+    for name in ("color", "coverage", "depth", "prim_id", "bary"):
+        np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=name)

@@ -18,7 +18,8 @@ Per frame (:meth:`Rasterizer.render`):
    lists of the primitives whose bounding cap meets the tile's cone;
 3. ``bin_refine.comp`` once per finer level: one invocation per child tile filters its
    parent's list (cap against cone; at the finest level also the triangle's edges against the
-   cone), order preserved, no atomics or barriers;
+   cone), order preserved, no atomics or barriers; the per-entry reads go through buffer textures
+   (:mod:`toolkit.gl.buffer_texture`) where the context has them;
 4. ``raster.comp``: one invocation per pixel, one workgroup per fine tile and chunk of its list
    (:func:`raster_plan`: chunks of :data:`CHUNK`, the last one by a 4-, 8-, 16- or 32-entry program),
    evaluates only the primitives of its tile's list, so the cost follows the covered pixels. The
@@ -41,6 +42,7 @@ import numpy as np
 
 from toolkit.errors import InputError
 from toolkit.gl import load_shader
+from toolkit.gl import buffer_texture
 from toolkit.projection.base import small_pages
 from toolkit.raster.binning import MARGIN_MITER_PX, MARGIN_PX, coarse_lists, prim_bins
 from toolkit.raster.gpu_setup import GpuTriangleSetup, gpu_meshes
@@ -63,6 +65,7 @@ LOOP_LIMIT = 65_000
 CHUNK = 32
 CHUNK_ATTRS = 16
 EDGE_TEST = True
+RASTER_TEXFETCH = True
 SERIAL_CONE_PX = 128  # tile cones up to this size: one invocation per tile (2 x 128^2 iterations < the limit)
 STEP_CODES = {"bstep": 0, "pstep": 1, "gpstep": 2}
 HSR_CODES = {"depth": 0, "front-to-back": 1, "sum": 2}
@@ -211,10 +214,14 @@ class Rasterizer:
     subpixel_map : ((n H, n W, 3), (n H, n W)), optional
         The sub-pixel directions and validity when the map has an exact model (else bilinear in the
         map, :func:`toolkit.raster.map_input.supersampled_map`).
+    buffer_textures : bool, optional
+        The binning passes read their per-entry data through buffer textures
+        (:mod:`toolkit.gl.buffer_texture`) rather than the SSBOs; default: where the context has them.
+        The lists are the same either way.
     """
 
     def __init__(self, ctx, dirs, valid, tile: int = 16, *, coarse: int = 2, delta_kind: str = "grad",
-                 supersample: int = 1, subpixel_map=None):
+                 supersample: int = 1, subpixel_map=None, buffer_textures: bool | None = None):
         dirs = np.asarray(dirs, dtype=np.float64)
         valid = np.asarray(valid, dtype=bool)
         if dirs.ndim != 3 or dirs.shape[2] != 3 or valid.shape != dirs.shape[:2]:
@@ -243,6 +250,11 @@ class Rasterizer:
         self._programs: dict = {}
         self._bufs: dict = {}
         self._gpu_setup: GpuTriangleSetup | None = None
+        if buffer_textures is None:
+            buffer_textures = buffer_texture.available(ctx)
+        self._btex = ({k: buffer_texture.BufferTexture(ctx, f) for k, f in
+                       (("prim", "rgba32f"), ("pbin", "rgba32f"), ("plist", "r32i"), ("flist", "r32i"),
+                        ("map", "rgba32f"), ("deriv", "rgba32f"))} if buffer_textures else None)
         self._prep = load_shader(ctx, "raster/map_prep.comp", {"DELTA_KIND": 0 if delta_kind == "eq3a" else 1})
         # tile cones: one invocation per tile up to 128 px (2 x 16384 loop iterations), a workgroup per tile
         # above (llvmpipe's 65535-iteration limit and its costly barriers on many small workgroups)
@@ -510,12 +522,17 @@ class Rasterizer:
         defines.update({"HAS_TRI": int(TRI in kinds), "HAS_LINE": int(LINE in kinds),
                         "HAS_PARTICLE": int(PARTICLE in kinds), "NEED_TEX": int(bool(fl & FLAG_TEXTURE)),
                         "NEED_NORMAL": int(bool(fl & FLAG_NORMAL)), "NEED_BUMP": int(bool(fl & FLAG_BUMP))})
-        binp = self._program("raster/bin_refine.comp", {})
+        binp = self._program("raster/bin_refine.comp", {"TEXFETCH": int(self._btex is not None)})
+        if self._btex is not None:  # units as in bin_refine.comp
+            self._btex["prim"].bind(prim_buf, 5)
+            self._btex["pbin"].bind(pbin_buf, 6)
         chain = levels[::-1]
         for k in range(1, len(chain)):
             child, parent = chain[k], chain[k - 1]
             child[("buf", bool(miter))].bind_to_storage_buffer(3)
             list_bufs[k - 1].bind_to_storage_buffer(5)
+            if self._btex is not None:
+                self._btex["plist"].bind(list_bufs[k - 1], 7)
             rec_bufs[k - 1].bind_to_storage_buffer(6)
             list_bufs[k].bind_to_storage_buffer(12)
             rec_bufs[k].bind_to_storage_buffer(13)
@@ -545,12 +562,17 @@ class Rasterizer:
         pass_buf.bind_to_storage_buffer(14)
         state_buf = self._reserve("state", 48 * self.tile * self.tile * max(n_slots, 1))
         state_buf.bind_to_storage_buffer(15)
+        if self._btex is not None and RASTER_TEXFETCH:  # units as in raster.comp
+            self._btex["flist"].bind(list_bufs[-1], 7)
+            self._btex["map"].bind(self.map_buf, 3)
+            self._btex["deriv"].bind(self.deriv_buf, 4)
         base = 0
         for chunk, ent in plan:  # chunk 0: the clear pass of the empty tiles
             if chunk == 0:
                 prog = self._program("raster/raster_clear.comp", {"TILE": self.tile, "NEED_NORMAL": defines["NEED_NORMAL"]})
             else:
-                prog = self._program("raster/raster.comp", {**defines, "CHUNK": chunk})
+                prog = self._program("raster/raster.comp", {**defines, "CHUNK": chunk,
+                                                            "TEXFETCH": int(self._btex is not None and RASTER_TEXFETCH)})
             _set(prog, "size", (self.W, self.H))
             _set(prog, "tiles_x", self.tiles_x)
             _set(prog, "tile_base", base)
@@ -612,6 +634,9 @@ class Rasterizer:
         if self._gpu_setup is not None:
             self._gpu_setup.release()
             self._gpu_setup = None
+        for t in (self._btex or {}).values():
+            t.release()
+        self._btex = None
 
     def __enter__(self):
         return self
