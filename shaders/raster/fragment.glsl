@@ -41,6 +41,11 @@ layout(std430, binding = 2) readonly buffer Prims { vec4 prim[]; };
 #ifndef VS_REC
 #define VS_REC(p, row) prim[(p) * PRIM_NQ + (row)]
 #endif
+// the reads of a fragment's attributes by its primitive's global index (vs_fragment_attrs, VS_KIND):
+// an includer may route them through a buffer texture of the same buffer (raster.comp, TEXFETCH)
+#ifndef VS_PRIM
+#define VS_PRIM(i) prim[i]
+#endif
 
 // Rows 0-7 of a record: all that the sphere tests read, loaded before any branch (llvmpipe turns a read
 // under a divergent branch into a per-lane gather; straight-line code reading one index for the whole
@@ -214,7 +219,7 @@ float vs_fragment(VsRec R, vec3 G, vec3 dx, vec3 dy, float delta, out bool insid
 
 // the kind of primitive p (a constant where the frame has triangles only: no per-pixel gather)
 #if HAS_LINE || HAS_PARTICLE
-#define VS_KIND(p) int(prim[(p) * PRIM_NQ + 4].w)
+#define VS_KIND(p) int(VS_PRIM((p) * PRIM_NQ + 4).w)
 #else
 #define VS_KIND(p) 0
 #endif
@@ -223,16 +228,16 @@ float vs_fragment(VsRec R, vec3 G, vec3 dx, vec3 dy, float delta, out bool insid
 void vs_fragment_attrs(int p, vec3 G, float r, vec3 bary, out vec3 color, out vec3 normal) {
     int b = p * PRIM_NQ;
     int kind = VS_KIND(p);
-    vec4 q5 = prim[b + 5];
+    vec4 q5 = VS_PRIM(b + 5);
     int flags = int(q5.w);
-    int mi = int(prim[b + 6].w);
-    vec4 c0 = prim[b + 8], c1 = prim[b + 9], c2 = prim[b + 10];
+    int mi = int(VS_PRIM(b + 6).w);
+    vec4 c0 = VS_PRIM(b + 8), c1 = VS_PRIM(b + 9), c2 = VS_PRIM(b + 10);
     normal = vec3(0.0);
     if (kind == 0) {
         color = bary.x * c0.xyz + bary.y * c1.xyz + bary.z * c2.xyz;
 #if NEED_TEX || NEED_NORMAL
         if ((flags & (FLAG_TEXTURE | FLAG_NORMAL)) == 0) return;
-        vec4 n0 = prim[b + 11], n1 = prim[b + 12], n2 = prim[b + 13];
+        vec4 n0 = VS_PRIM(b + 11), n1 = VS_PRIM(b + 12), n2 = VS_PRIM(b + 13);
         vec2 uv = bary.x * vec2(c0.w, c1.w) + bary.y * vec2(c2.w, n0.w) + bary.z * vec2(n1.w, n2.w);
 #endif
 #if NEED_TEX
@@ -249,7 +254,7 @@ void vs_fragment_attrs(int p, vec3 G, float r, vec3 bary, out vec3 color, out ve
                 ivec4 bt = floatBitsToInt(mat[mi * MAT_NQ + 4]);
                 float scale = mat[mi * MAT_NQ + 2].w;
                 vec2 f = vs_texture_gradient(bt.x, bt.y, bt.z, uv) * scale;
-                vec3 pu = prim[b + 14].xyz, pv = prim[b + 15].xyz;
+                vec3 pu = VS_PRIM(b + 14).xyz, pv = VS_PRIM(b + 15).xyz;
                 vec3 pn = cross(pu, pv);
                 float sgn = dot(pn, nrm) < 0.0 ? -1.0 : 1.0;
                 vec3 Nn = sgn * nrm * length(pn) / max(length(nrm), 1e-30);
@@ -267,11 +272,11 @@ void vs_fragment_attrs(int p, vec3 G, float r, vec3 bary, out vec3 color, out ve
     color = c0.xyz;
 #if HAS_PARTICLE && (NEED_TEX || NEED_NORMAL)
     if (kind == 2) {
-        vec3 P = prim[b + 6].xyz;
+        vec3 P = VS_PRIM(b + 6).xyz;
         float rad = q5.z;
         if ((flags & FLAG_TEXTURE) != 0) {
             float lp = length(P);
-            vec2 uv = vec2(dot(G, prim[b + 1].xyz), dot(G, prim[b + 2].xyz)) * (lp / (2.0 * rad)) + 0.5;
+            vec2 uv = vec2(dot(G, VS_PRIM(b + 1).xyz), dot(G, VS_PRIM(b + 2).xyz)) * (lp / (2.0 * rad)) + 0.5;
             ivec4 t = floatBitsToInt(mat[mi * MAT_NQ + 3]);
             color *= vs_sample_bilinear(t.x, t.y, t.z, t.w, clamp(uv, 0.0, 1.0), false);
         }

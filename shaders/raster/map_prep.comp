@@ -7,6 +7,7 @@
 layout(local_size_x = 16, local_size_y = 16) in;
 layout(std430, binding = 0) readonly buffer MapBuf { vec4 map_px[]; };      // G.xyz, valid
 layout(std430, binding = 1) writeonly buffer Deriv { vec4 deriv[]; };      // (dGx, delta), (dGy, 0)
+layout(std430, binding = 2) writeonly buffer PixG { vec4 pixg[]; };       // (G, delta; -1 where invalid)
 uniform ivec2 size;  // (W, H)
 
 vec3 d_axis(ivec2 p, ivec2 step, vec3 g, bool ok, int n, int coord) {
@@ -38,4 +39,6 @@ void main() {
     float delta = (ok && den > 0.0) ? 1.0 / den : 0.0;
     deriv[2 * i] = vec4(dx, delta);
     deriv[2 * i + 1] = vec4(dy, 0.0);
+    // what the bstep and gpstep tests read (with the miter mask): one vec4 a pixel, not three
+    pixg[i] = vec4(m.xyz, ok ? delta : -1.0);
 }

@@ -25,10 +25,22 @@
 shared vec4 s_rec[CHUNK * REC_ROWS];  // the chunk's test rows (rows 0-7 of each record)
 shared int s_id[CHUNK];               // their global primitive indices
 #define VS_REC(k, row) s_rec[(k) * REC_ROWS + (row)]
+// TEXFETCH 1: the per-invocation reads of the map, its derivatives, the list, the staged records and
+// the winners' attributes through buffer textures viewing the same buffers
+// (toolkit/gl/buffer_texture.py: llvmpipe loads an SSBO element at a per-invocation index lane by
+// lane, a texel with vector address arithmetic); 0: the SSBOs
+#ifndef TEXFETCH
+#define TEXFETCH 0
+#endif
+#if TEXFETCH
+layout(binding = 5) uniform samplerBuffer t_prim;
+#define VS_PRIM(i) texelFetch(t_prim, i)
+#endif
 #include "raster/fragment.glsl"
 layout(local_size_x = TILE, local_size_y = TILE) in;
 layout(std430, binding = 0) readonly buffer MapBuf { vec4 map_px[]; };
 layout(std430, binding = 1) readonly buffer Deriv { vec4 deriv[]; };
+layout(std430, binding = 3) readonly buffer PixG { vec4 pixg[]; };  // (G, delta; -1 where invalid)
 layout(std430, binding = 12) readonly buffer FineLists { int flist[]; };
 layout(std430, binding = 13) readonly buffer FineOff { ivec2 fine[]; };
 layout(std430, binding = 14) readonly buffer PassTiles { ivec4 pass_tiles[]; };  // (tile, state slot, first, last)
@@ -42,23 +54,20 @@ layout(std430, binding = 8) writeonly buffer OutN { vec4 outnrm[]; };     // (no
 uniform ivec2 size;
 uniform int tiles_x;
 uniform int tile_base;       // this dispatch's entries in pass_tiles start here
-// TEXFETCH 1: the per-invocation reads of the map, its derivatives, the list and the staged records
-// through buffer textures viewing the same buffers (toolkit/gl/buffer_texture.py); 0: the SSBOs
-#ifndef TEXFETCH
-#define TEXFETCH 0
-#endif
 #if TEXFETCH
-layout(binding = 5) uniform samplerBuffer t_prim;
 layout(binding = 7) uniform isamplerBuffer t_flist;
 layout(binding = 3) uniform samplerBuffer t_map;
 layout(binding = 4) uniform samplerBuffer t_deriv;
+layout(binding = 6) uniform samplerBuffer t_pixg;
 #define MAP_PX(i) texelFetch(t_map, i)
 #define DERIV(i) texelFetch(t_deriv, i)
+#define PIXG(i) texelFetch(t_pixg, i)
 #define FLIST(i) texelFetch(t_flist, i).x
-#define PRIM_ROW(i) texelFetch(t_prim, i)
+#define PRIM_ROW(i) VS_PRIM(i)
 #else
 #define MAP_PX(i) map_px[i]
 #define DERIV(i) deriv[i]
+#define PIXG(i) pixg[i]
 #define FLIST(i) flist[i]
 #define PRIM_ROW(i) prim[i]
 #endif
@@ -129,11 +138,21 @@ void main() {
     // every invocation stays to the barrier; pixels past the map's edge only stage
     bool in_map = pxy.x < size.x && pxy.y < size.y;
     int pix = pxy.y * size.x + pxy.x;
+#if (STEP == 2 || (STEP == 0 && !HAS_LINE)) && MITER
+    // gpstep, and bstep without lines (their width is in pixels by the derivatives), with the miter
+    // mask read the direction and delta only: one vec4 a pixel
+    vec4 pg = in_map ? PIXG(pix) : vec4(0.0, 0.0, 0.0, -1.0);
+    bool valid = pg.w >= 0.0;
+    vec3 G = pg.xyz;
+    vec4 d0 = vec4(0.0, 0.0, 0.0, max(pg.w, 0.0));
+    vec4 d1 = vec4(0.0);
+#else
     vec4 mp = in_map ? MAP_PX(pix) : vec4(0.0);
     bool valid = mp.w > 0.5;
     vec3 G = mp.xyz;
     vec4 d0 = in_map ? DERIV(2 * pix) : vec4(0.0);
     vec4 d1 = in_map ? DERIV(2 * pix + 1) : vec4(0.0);
+#endif
     ivec2 fl = fine[tile];
     int first = entry.z;
     int n = clamp(fl.y - first, 0, CHUNK);
@@ -196,7 +215,7 @@ void main() {
         if (best >= 0) {
             float r = uintBitsToFloat(best_key & 0x7fffffffu);
             int b = best * PRIM_NQ;
-            vec4 n1 = prim[b + 1], n2 = prim[b + 2], n3 = prim[b + 3];  // the winner's edge weights, as vs_frag_tri
+            vec4 n1 = VS_PRIM(b + 1), n2 = VS_PRIM(b + 2), n3 = VS_PRIM(b + 3);  // the winner's edge weights, as vs_frag_tri
             vec3 ew = vec3(dot(G, n1.xyz) * n1.w, dot(G, n2.xyz) * n2.w, dot(G, n3.xyz) * n3.w);
             vec3 bary = vs_bary(ew, VS_KIND(best));
             vec3 c, nn;

@@ -65,6 +65,7 @@ LOOP_LIMIT = 65_000
 CHUNK = 32
 CHUNK_ATTRS = 16
 EDGE_TEST = True
+EDGE_LEVELS = 1
 RASTER_TEXFETCH = True
 SERIAL_CONE_PX = 128  # tile cones up to this size: one invocation per tile (2 x 128^2 iterations < the limit)
 STEP_CODES = {"bstep": 0, "pstep": 1, "gpstep": 2}
@@ -254,7 +255,7 @@ class Rasterizer:
             buffer_textures = buffer_texture.available(ctx)
         self._btex = ({k: buffer_texture.BufferTexture(ctx, f) for k, f in
                        (("prim", "rgba32f"), ("pbin", "rgba32f"), ("plist", "r32i"), ("flist", "r32i"),
-                        ("map", "rgba32f"), ("deriv", "rgba32f"))} if buffer_textures else None)
+                        ("map", "rgba32f"), ("deriv", "rgba32f"), ("pixg", "rgba32f"))} if buffer_textures else None)
         self._prep = load_shader(ctx, "raster/map_prep.comp", {"DELTA_KIND": 0 if delta_kind == "eq3a" else 1})
         # tile cones: one invocation per tile up to 128 px (2 x 16384 loop iterations), a workgroup per tile
         # above (llvmpipe's 65535-iteration limit and its costly barriers on many small workgroups)
@@ -262,6 +263,7 @@ class Rasterizer:
         self._cones_serial = load_shader(ctx, "raster/tile_cones.comp", {"SERIAL": 1})
         self.map_buf = ctx.buffer(reserve=self.H * self.W * 16)
         self.deriv_buf = ctx.buffer(reserve=self.H * self.W * 32)
+        self.pixg_buf = ctx.buffer(reserve=self.H * self.W * 16)  # (G, delta; -1 invalid): read by gpstep, bstep
         # binning levels: fine tiles of `tile` px, then `coarse` times larger until >= 128 px; the
         # top level is binned in numpy, the others on the GPU. Cones for both ramp margins.
         self.levels = []
@@ -335,6 +337,7 @@ class Rasterizer:
         ctx = self.ctx
         self.map_buf.bind_to_storage_buffer(0)
         self.deriv_buf.bind_to_storage_buffer(1)
+        self.pixg_buf.bind_to_storage_buffer(2)
         self._prep["size"] = (self.W, self.H)
         self._prep.run(-(-self.W // 16), -(-self.H // 16))
         ctx.memory_barrier()
@@ -540,7 +543,7 @@ class Rasterizer:
             _set(binp, "child_x", child["nx"])
             _set(binp, "parent_x", parent["nx"])
             _set(binp, "factor", self.coarse)
-            _set(binp, "edge_test", int(k == len(chain) - 1 and EDGE_TEST))
+            _set(binp, "edge_test", int(k >= len(chain) - EDGE_LEVELS and EDGE_TEST))
             binp.run(-(-parent["n"] * self.coarse ** 2 // 64))  # one invocation per (parent, child slot)
             ctx.memory_barrier()
         if len(chain) == 1:
@@ -562,10 +565,12 @@ class Rasterizer:
         pass_buf.bind_to_storage_buffer(14)
         state_buf = self._reserve("state", 48 * self.tile * self.tile * max(n_slots, 1))
         state_buf.bind_to_storage_buffer(15)
+        self.pixg_buf.bind_to_storage_buffer(3)
         if self._btex is not None and RASTER_TEXFETCH:  # units as in raster.comp
             self._btex["flist"].bind(list_bufs[-1], 7)
             self._btex["map"].bind(self.map_buf, 3)
             self._btex["deriv"].bind(self.deriv_buf, 4)
+            self._btex["pixg"].bind(self.pixg_buf, 6)
         base = 0
         for chunk, ent in plan:  # chunk 0: the clear pass of the empty tiles
             if chunk == 0:
@@ -621,7 +626,7 @@ class Rasterizer:
         return res
 
     def release(self) -> None:
-        for b in [self.map_buf, self.deriv_buf, self.out_buf, self.nrm_buf,
+        for b in [self.map_buf, self.deriv_buf, self.pixg_buf, self.out_buf, self.nrm_buf,
                   *[lv[("buf", m)] for lv in self.levels for m in (True, False)], *self._bufs.values()]:
             b.release()
         self._prep.release()
