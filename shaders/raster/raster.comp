@@ -56,6 +56,16 @@ uniform int tiles_x;
 uniform int tile_base;       // this dispatch's entries in pass_tiles start here
 #if TEXFETCH
 layout(binding = 7) uniform isamplerBuffer t_flist;
+layout(binding = 1) uniform isamplerBuffer t_pass;   // pass_tiles
+layout(binding = 2) uniform isamplerBuffer t_fine;   // fine
+#if HSR == 0
+layout(binding = 0) uniform usamplerBuffer t_state;  // state, written by the previous pass
+#define STATE0(i) texelFetch(t_state, i)
+#else
+#define STATE0(i) state[i]
+#endif
+#define PASS_TILES(i) texelFetch(t_pass, i)
+#define FINE(i) texelFetch(t_fine, i).xy
 layout(binding = 3) uniform samplerBuffer t_map;
 layout(binding = 4) uniform samplerBuffer t_deriv;
 layout(binding = 6) uniform samplerBuffer t_pixg;
@@ -70,6 +80,9 @@ layout(binding = 6) uniform samplerBuffer t_pixg;
 #define PIXG(i) pixg[i]
 #define FLIST(i) flist[i]
 #define PRIM_ROW(i) prim[i]
+#define PASS_TILES(i) pass_tiles[i]
+#define FINE(i) fine[i]
+#define STATE0(i) state[i]
 #endif
 
 #if HAS_TRI && !HAS_LINE && !HAS_PARTICLE
@@ -132,7 +145,7 @@ layout(binding = 6) uniform samplerBuffer t_pixg;
 #define VS_STEP16(b) VS_STEP4(b) VS_STEP4(b + 4) VS_STEP4(b + 8) VS_STEP4(b + 12)
 
 void main() {
-    ivec4 entry = pass_tiles[tile_base + int(gl_WorkGroupID.x)];
+    ivec4 entry = PASS_TILES(tile_base + int(gl_WorkGroupID.x));
     int tile = entry.x;
     ivec2 pxy = ivec2(tile % tiles_x, tile / tiles_x) * TILE + ivec2(gl_LocalInvocationID.xy);
     // every invocation stays to the barrier; pixels past the map's edge only stage
@@ -153,7 +166,7 @@ void main() {
     vec4 d0 = in_map ? DERIV(2 * pix) : vec4(0.0);
     vec4 d1 = in_map ? DERIV(2 * pix + 1) : vec4(0.0);
 #endif
-    ivec2 fl = fine[tile];
+    ivec2 fl = FINE(tile);
     int first = entry.z;
     int n = clamp(fl.y - first, 0, CHUNK);
     bool last = entry.w != 0;
@@ -172,7 +185,7 @@ void main() {
     uint best_key = 0xffffffffu;
     int best = -1;
     if (first > 0 && in_map) {
-        uvec4 s0 = state[st];
+        uvec4 s0 = STATE0(st);
         msum = uintBitsToFloat(s0.x); best_key = s0.y; best = int(s0.z);
     }
 #else

@@ -255,7 +255,8 @@ class Rasterizer:
             buffer_textures = buffer_texture.available(ctx)
         self._btex = ({k: buffer_texture.BufferTexture(ctx, f) for k, f in
                        (("prim", "rgba32f"), ("pbin", "rgba32f"), ("plist", "r32i"), ("flist", "r32i"),
-                        ("map", "rgba32f"), ("deriv", "rgba32f"), ("pixg", "rgba32f"))} if buffer_textures else None)
+                        ("map", "rgba32f"), ("deriv", "rgba32f"), ("pixg", "rgba32f"), ("pass", "rgba32i"),
+                        ("fine", "rg32i"), ("state", "rgba32ui"))} if buffer_textures else None)
         self._prep = load_shader(ctx, "raster/map_prep.comp", {"DELTA_KIND": 0 if delta_kind == "eq3a" else 1})
         # tile cones: one invocation per tile up to 128 px (2 x 16384 loop iterations), a workgroup per tile
         # above (llvmpipe's 65535-iteration limit and its costly barriers on many small workgroups)
@@ -571,6 +572,9 @@ class Rasterizer:
             self._btex["map"].bind(self.map_buf, 3)
             self._btex["deriv"].bind(self.deriv_buf, 4)
             self._btex["pixg"].bind(self.pixg_buf, 6)
+            self._btex["pass"].bind(pass_buf, 1)
+            self._btex["fine"].bind(rec_bufs[-1], 2)
+            self._btex["state"].bind(state_buf, 0)
         base = 0
         for chunk, ent in plan:  # chunk 0: the clear pass of the empty tiles
             if chunk == 0:
