@@ -1,10 +1,14 @@
 #version 430
-// Hierarchical binning, one level: one invocation per child tile walks its parent tile's ordered list
-// and keeps the primitives whose cap meets the child tile's cone, order preserved (no atomics, no
-// barriers). Run twice: coarse (numpy) -> mid -> fine tiles.
+// Hierarchical binning, one level: one invocation per parent tile walks the parent's ordered list once
+// and appends each primitive to the lists of those of its FACTOR x FACTOR child tiles whose cone the
+// primitive's cap meets, order preserved (no atomics, no barriers). Run once per level below the top
+// one (binned in numpy).
 #include "raster/binning.glsl"
 #define PRIM_NQ 16
-layout(local_size_x = 64) in;
+#ifndef BIN_GROUP
+#define BIN_GROUP 8  // invocations a workgroup: the first GPU level has few parents (60 at 1280x720): many groups spread over the cores
+#endif
+layout(local_size_x = BIN_GROUP) in;
 layout(std430, binding = 2) readonly buffer Prims { vec4 prim[]; };
 layout(std430, binding = 3) readonly buffer Cones { vec4 cones[]; };       // child tile cones
 layout(std430, binding = 4) readonly buffer PBin { vec4 pbin[]; };
@@ -31,37 +35,53 @@ layout(binding = 7) uniform isamplerBuffer t_plist;
 #define PRIM(i) prim[i]
 #endif
 uniform int n_child;
+uniform int n_parent;
 uniform int child_x;
 uniform int parent_x;
-uniform int factor;
-uniform int edge_test;  // the finest level: also drop the triangles whose edges keep the cone out
+#ifndef FACTOR
+#define FACTOR 2
+#endif
+#define NC (FACTOR * FACTOR)
+#ifndef EDGE_TEST
+#define EDGE_TEST 0  // 1 at the finest level: also drop the triangles whose edges keep the cone out
+#endif
 
 void main() {
-    // invocations in parent-major order: the factor^2 children of one parent are neighbouring lanes,
-    // so a SIMD group walks the lists of few parents (its loop runs as long as the longest of them)
-    // and their lanes read the same entries (mirror-dome benchmark frame: 38 -> 29 ms of binning,
-    // fisheye 16 -> 13 ms, against one invocation per child in row-major order)
-    int id = int(gl_GlobalInvocationID.x);
-    int nc = factor * factor;
-    int pi = id / nc, c = id % nc;
-    int tx = (pi % parent_x) * factor + c % factor, ty = (pi / parent_x) * factor + c / factor;
-    if (tx >= child_x || ty * child_x + tx >= n_child) return;
-    int f = ty * child_x + tx;
+    // one invocation per parent: each entry of the parent's list is read once for all its children
+    // (one invocation per child read it once per child: the reads were most of the binning's time;
+    // benchmark frames, mirror dome 18.6 -> ... ms)
+    int pi = int(gl_GlobalInvocationID.x);
+    if (pi >= n_parent) return;
+    int px = pi % parent_x, py = pi / parent_x;
+    vec4 t0[NC], t1[NC];
+    int off[NC], cnt[NC], cf[NC];
+    for (int c = 0; c < NC; ++c) {
+        int tx = px * FACTOR + c % FACTOR, ty = py * FACTOR + c / FACTOR;
+        bool in_grid = tx < child_x && ty * child_x + tx < n_child;
+        cf[c] = in_grid ? ty * child_x + tx : -1;
+        t0[c] = in_grid ? cones[2 * cf[c]] : vec4(0.0, 0.0, 0.0, -1.0);  // g < 0: keeps nothing
+        t1[c] = in_grid ? cones[2 * cf[c] + 1] : vec4(0.0);
+        off[c] = in_grid ? child[cf[c]].x : 0;
+        cnt[c] = 0;
+    }
     ivec2 pr = parent[pi];
-    vec4 t0 = cones[2 * f], t1 = cones[2 * f + 1];
-    int off = child[f].x;
-    int n = 0;
-    if (t0.w >= 0.0) {
-        for (int k = pr.x; k < pr.x + pr.y; ++k) {
-            int p = PLIST(k);
-            vec4 pb = PBIN(p);
-            bool keep = vs_cone_cap_overlap(t0, t1, pb);
-            if (keep && edge_test != 0 && pb.w >= 0.0) {  // a triangle
-                int b = p * PRIM_NQ;
-                keep = vs_cone_edges_overlap(t0, t1, PRIM(b + 1).xyz, PRIM(b + 2).xyz, PRIM(b + 3).xyz);
-            }
-            if (keep) clist[off + n++] = p;
+    for (int k = pr.x; k < pr.x + pr.y; ++k) {
+        int p = PLIST(k);
+        vec4 pb = PBIN(p);
+#if EDGE_TEST
+        bool tri = pb.w >= 0.0;  // a triangle: its edges are tested too
+        int b = p * PRIM_NQ;
+        vec3 n1 = PRIM(b + 1).xyz, n2 = PRIM(b + 2).xyz, n3 = PRIM(b + 3).xyz;
+#endif
+        float bb = vs_bin_angle(pb), cb = cos(bb), sb = sin(bb);
+        for (int c = 0; c < NC; ++c) {
+            bool keep = vs_cone_cap_overlap_cs(t0[c], t1[c], pb.xyz, bb, cb, sb);
+#if EDGE_TEST
+            keep = keep && (!tri || vs_cone_edges_overlap(t0[c], t1[c], n1, n2, n3));
+#endif
+            if (keep) clist[off[c] + cnt[c]++] = p;
         }
     }
-    child[f].y = n;
+    for (int c = 0; c < NC; ++c)
+        if (cf[c] >= 0) child[cf[c]].y = cnt[c];
 }

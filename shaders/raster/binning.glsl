@@ -14,6 +14,14 @@ bool vs_cone_cap_overlap(vec4 t0, vec4 t1, vec4 pb) {
     return dot(t0.xyz, pb.xyz) >= cos(t0.w + b) - 1e-6;
 }
 
+// the same test with the cap's cos b and sin b given (computed once for the several cones a binning
+// invocation tests a primitive against): cos(g + b) = cos g cos b - sin g sin b, as the numpy twin
+bool vs_cone_cap_overlap_cs(vec4 t0, vec4 t1, vec3 axis, float b, float cb, float sb) {
+    if (t0.w < 0.0) return false;
+    if (t0.w + b >= 3.14159265) return true;
+    return dot(t0.xyz, axis) >= t1.x * cb - t1.y * sb - 1e-6;
+}
+
 // Can the cone meet triangle p's region (numpy twin: binning.cone_edge_overlap)? False when the whole
 // cone lies outside one edge's half-space G . n >= 0 (unit n): n . axis < -sin g. The cone's half-angle
 // holds the ramp margin, so no pixel of the tile can get a non-zero mask. Only for g < pi / 2.

@@ -66,6 +66,7 @@ CHUNK = 32
 CHUNK_ATTRS = 16
 EDGE_TEST = True
 EDGE_LEVELS = 1
+BIN_GROUP = 8  # bin_refine.comp's workgroup size
 RASTER_TEXFETCH = True
 SERIAL_CONE_PX = 128  # tile cones up to this size: one invocation per tile (2 x 128^2 iterations < the limit)
 STEP_CODES = {"bstep": 0, "pstep": 1, "gpstep": 2}
@@ -526,13 +527,16 @@ class Rasterizer:
         defines.update({"HAS_TRI": int(TRI in kinds), "HAS_LINE": int(LINE in kinds),
                         "HAS_PARTICLE": int(PARTICLE in kinds), "NEED_TEX": int(bool(fl & FLAG_TEXTURE)),
                         "NEED_NORMAL": int(bool(fl & FLAG_NORMAL)), "NEED_BUMP": int(bool(fl & FLAG_BUMP))})
-        binp = self._program("raster/bin_refine.comp", {"TEXFETCH": int(self._btex is not None)})
         if self._btex is not None:  # units as in bin_refine.comp
             self._btex["prim"].bind(prim_buf, 5)
             self._btex["pbin"].bind(pbin_buf, 6)
         chain = levels[::-1]
         for k in range(1, len(chain)):
             child, parent = chain[k], chain[k - 1]
+            edge = int(k >= len(chain) - EDGE_LEVELS and EDGE_TEST)
+            binp = self._program("raster/bin_refine.comp", {"TEXFETCH": int(self._btex is not None),
+                                                             "FACTOR": self.coarse, "EDGE_TEST": edge,
+                                                             "BIN_GROUP": BIN_GROUP})
             child[("buf", bool(miter))].bind_to_storage_buffer(3)
             list_bufs[k - 1].bind_to_storage_buffer(5)
             if self._btex is not None:
@@ -541,11 +545,10 @@ class Rasterizer:
             list_bufs[k].bind_to_storage_buffer(12)
             rec_bufs[k].bind_to_storage_buffer(13)
             _set(binp, "n_child", child["n"])
+            _set(binp, "n_parent", parent["n"])
             _set(binp, "child_x", child["nx"])
             _set(binp, "parent_x", parent["nx"])
-            _set(binp, "factor", self.coarse)
-            _set(binp, "edge_test", int(k >= len(chain) - EDGE_LEVELS and EDGE_TEST))
-            binp.run(-(-parent["n"] * self.coarse ** 2 // 64))  # one invocation per (parent, child slot)
+            binp.run(-(-parent["n"] // BIN_GROUP))  # one invocation per parent tile
             ctx.memory_barrier()
         if len(chain) == 1:
             list_bufs[0].bind_to_storage_buffer(12)
