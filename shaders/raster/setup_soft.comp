@@ -13,14 +13,25 @@ layout(std430, binding = 6) readonly buffer Keys { double key[]; };
 layout(std430, binding = 7) readonly buffer Attr { vec4 attr[]; };      // (F, 8) rows 8-15, stored winding
 layout(std430, binding = 8) readonly buffer Meta { int fmeta[]; };      // material | flags << 16 | face normal << 24
 uniform int n_faces;
+// COMPACT 1: one invocation per face setup_tri.comp kept (its `kept` list), else one per face
+#ifndef COMPACT
+#define COMPACT 0
+#endif
+layout(std430, binding = 10) readonly buffer Kept { int n_kept; int kept[]; };
 uniform int all_rows;  // 0: rows 11-15 are zero for every face here and nothing reads them (no normals, uvs)
 #define PRIM_NQ 16
 
 bool tie_break(vec3 n) { return n.x > 0.0 || (n.x == 0.0 && (n.y > 0.0 || (n.y == 0.0 && n.z > 0.0))); }
 
 void main() {
+#if COMPACT
+    int i = int(gl_GlobalInvocationID.x);
+    if (i >= n_kept) return;
+    int f = kept[i];
+#else
     int f = int(gl_GlobalInvocationID.x);
     if (f >= n_faces) return;
+#endif
     int st = state[f];
     if ((st & 1) == 0) return;
     int fl = (st >> 1) & 1;

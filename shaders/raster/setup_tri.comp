@@ -17,6 +17,18 @@ layout(std430, binding = 9) writeonly buffer CapSin { float capsin[]; }; // (F,)
 layout(std430, binding = 5) writeonly buffer State { int state[]; };     // bit 0 drawn, bit 1 flipped
 layout(std430, binding = 6) writeonly buffer Keys { double key[]; };     // |centroid|
 layout(std430, binding = 8) readonly buffer Meta { int fmeta[]; };       // material | flags << 16
+// COMPACT 1 (back faces culled): two dispatches. PASS 0, one invocation per face, does the winding
+// test only: a culled face gets its state and empty binning record, a kept one is appended to `kept`
+// (any order: every record is written at its face's index). PASS 1, one invocation per kept face, does
+// the whole setup. llvmpipe runs every instruction for every lane of a SIMD group, returned or not:
+// one pass over all faces did the float64 setup of the culled half too. COMPACT 0: one pass.
+#ifndef COMPACT
+#define COMPACT 0
+#endif
+#ifndef PASS
+#define PASS 1
+#endif
+layout(std430, binding = 10) buffer Kept { int n_kept; int kept[]; };
 uniform int n_faces;
 uniform int cull_back;
 #define PRIM_NQ 16
@@ -77,8 +89,14 @@ double eye_distance(dvec3 A, dvec3 B, dvec3 C, double plane_distance) {
 }
 
 void main() {
+#if COMPACT && PASS == 1
+    int i = int(gl_GlobalInvocationID.x);
+    if (i >= n_kept) return;
+    int f = kept[i];
+#else
     int f = int(gl_GlobalInvocationID.x);
     if (f >= n_faces) return;
+#endif
     int ia = faces[3 * f], ib = faces[3 * f + 1], ic = faces[3 * f + 2];
     dvec3 A = vtx(ia), B = vtx(ib), C = vtx(ic);
     double la, lb, lc;
@@ -94,6 +112,10 @@ void main() {
         capsin[f] = 0.0;
         return;
     }
+#if COMPACT && PASS == 0
+    kept[atomicAdd(n_kept, 1)] = f;
+    return;
+#endif
     if (fl) {  // drawn with det > 0: B and C swapped
         dvec3 t = B; B = C; C = t;
         t = bh; bh = ch; ch = t;

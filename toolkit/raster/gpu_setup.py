@@ -90,6 +90,11 @@ class _Static:
             b.release()
 
 
+#: with back faces culled, set up only the faces a winding pass kept (about half): benchmark mirror-dome
+#: frame, 31.6 -> 28.8 ms of setup (interleaved, a slow phase of the VM); records bit-identical
+COMPACT_CULL = True
+
+
 class GpuTriangleSetup:
     """The two setup passes and the static per-mesh buffers of one GL context."""
 
@@ -97,6 +102,10 @@ class GpuTriangleSetup:
         self.ctx = ctx
         self._tri = load_shader(ctx, "raster/setup_tri.comp")
         self._soft = load_shader(ctx, "raster/setup_soft.comp")
+        # with back faces culled: a winding pass, then the setup of the kept faces only (setup_tri.comp)
+        self._cull = load_shader(ctx, "raster/setup_tri.comp", {"COMPACT": 1, "PASS": 0})
+        self._tri_kept = load_shader(ctx, "raster/setup_tri.comp", {"COMPACT": 1, "PASS": 1})
+        self._soft_kept = load_shader(ctx, "raster/setup_soft.comp", {"COMPACT": 1})
         self._static: _Static | None = None
         self._frame: dict = {}
         self._rel = np.zeros((0, 3))
@@ -151,7 +160,8 @@ class GpuTriangleSetup:
                 "rel": ctx.buffer(reserve=max(24 * v0, 16)),
                 "state": ctx.buffer(reserve=max(4 * f0, 16)),
                 "key": ctx.buffer(reserve=max(8 * f0, 16)),
-                "capsin": ctx.buffer(reserve=max(4 * f0, 16))}
+                "capsin": ctx.buffer(reserve=max(4 * f0, 16)),
+                "kept": ctx.buffer(reserve=4 * (f0 + 1))}  # count, then the faces kept by the winding pass
         held = [_topology(scene.meshes[i].faces, scene.meshes[i].vertices)[2] for i in idx]
         self._static = _Static(token, held, checks, f0, v0, vert_off, flags_all, bufs)
         self._rel = np.empty((v0, 3))
@@ -182,17 +192,32 @@ class GpuTriangleSetup:
         b = st.bufs
         b["rel"].write(rel.tobytes())
         for binding, buf in ((0, b["rel"]), (1, b["faces"]), (2, prim_buf), (3, b["code"]), (4, pbin_buf),
-                             (5, b["state"]), (6, b["key"]), (7, b["attr"]), (8, b["meta"]), (9, b["capsin"])):
+                             (5, b["state"]), (6, b["key"]), (7, b["attr"]), (8, b["meta"]), (9, b["capsin"]),
+                             (10, b["kept"])):
             buf.bind_to_storage_buffer(binding)
         groups = -(-F // 64)
-        self._tri["n_faces"].value = F
-        self._tri["cull_back"].value = int(bool(cull_back))
-        self._tri.run(groups)
-        self.ctx.memory_barrier()
-        self._soft["n_faces"].value = F
-        self._soft["all_rows"].value = int(bool(st.flags or other_flags))
-        self._soft.run(groups)
-        self.ctx.memory_barrier()
+        all_rows = int(bool(st.flags or other_flags))
+        if cull_back and COMPACT_CULL:
+            # the winding pass lists the faces kept, the float64 setup runs on those only (about half)
+            b["kept"].write(np.zeros(1, np.int32).tobytes())
+            _uniforms(self._cull, n_faces=F, cull_back=1)
+            self._cull.run(groups)
+            self.ctx.memory_barrier()
+            kept = int(np.frombuffer(b["kept"].read(size=4), dtype=np.int32)[0])
+            if kept:
+                _uniforms(self._tri_kept, n_faces=F, cull_back=1)
+                self._tri_kept.run(-(-kept // 64))
+                self.ctx.memory_barrier()
+                _uniforms(self._soft_kept, n_faces=F, all_rows=all_rows)
+                self._soft_kept.run(-(-kept // 64))
+                self.ctx.memory_barrier()
+        else:
+            _uniforms(self._tri, n_faces=F, cull_back=int(bool(cull_back)))
+            self._tri.run(groups)
+            self.ctx.memory_barrier()
+            _uniforms(self._soft, n_faces=F, all_rows=all_rows)
+            self._soft.run(groups)
+            self.ctx.memory_barrier()
         pbin = np.frombuffer(pbin_buf.read(size=16 * F), dtype=np.float32).reshape(F, 4).copy()
         sn = np.frombuffer(b["capsin"].read(size=4 * F), dtype=np.float32).astype(np.float64)
         drawn = (np.frombuffer(b["state"].read(size=4 * F), dtype=np.int32) & 1).astype(bool)
@@ -210,5 +235,14 @@ class GpuTriangleSetup:
         if self._static is not None:
             self._static.release()
             self._static = None
-        self._tri.release()
-        self._soft.release()
+        for p in (self._tri, self._soft, self._cull, self._tri_kept, self._soft_kept):
+            p.release()
+
+
+def _uniforms(prog, **values):
+    """Set the uniforms a program has (the compiler drops those a variant does not read)."""
+    for k, v in values.items():
+        try:
+            prog[k].value = v
+        except KeyError:
+            pass
