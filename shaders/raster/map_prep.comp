@@ -7,8 +7,10 @@
 layout(local_size_x = 16, local_size_y = 16) in;
 layout(std430, binding = 0) readonly buffer MapBuf { vec4 map_px[]; };      // G.xyz, valid
 layout(std430, binding = 1) writeonly buffer Deriv { vec4 deriv[]; };      // (dGx, delta), (dGy, 0)
-layout(std430, binding = 2) writeonly buffer PixG { vec4 pixg[]; };       // (G, delta; -1 where invalid)
+layout(std430, binding = 2) writeonly buffer PixG { vec4 pixg[]; };       // (G, delta; -1 where invalid), tile-major
 uniform ivec2 size;  // (W, H)
+uniform int tile;    // the rasterizer's fine tile (px) and tiles a row: pixg holds a tile's pixels together
+uniform int tiles_x;
 
 vec3 d_axis(ivec2 p, ivec2 step, vec3 g, bool ok, int n, int coord) {
     bool vp = coord + 1 < n && map_px[(p.y + step.y) * size.x + p.x + step.x].w > 0.5;
@@ -40,5 +42,8 @@ void main() {
     deriv[2 * i] = vec4(dx, delta);
     deriv[2 * i + 1] = vec4(dy, 0.0);
     // what the bstep and gpstep tests read (with the miter mask): one vec4 a pixel, not three
-    pixg[i] = vec4(m.xyz, ok ? delta : -1.0);
+    // in tile-major order (a tile's pixels row by row, then the next tile): the raster workgroup of a
+    // tile reads tile * tile * 16 contiguous bytes, not tile rows a map row apart
+    int t = (p.y / tile) * tiles_x + p.x / tile;
+    pixg[t * tile * tile + (p.y % tile) * tile + p.x % tile] = vec4(m.xyz, ok ? delta : -1.0);
 }

@@ -40,7 +40,7 @@ layout(binding = 5) uniform samplerBuffer t_prim;
 layout(local_size_x = TILE, local_size_y = TILE) in;
 layout(std430, binding = 0) readonly buffer MapBuf { vec4 map_px[]; };
 layout(std430, binding = 1) readonly buffer Deriv { vec4 deriv[]; };
-layout(std430, binding = 3) readonly buffer PixG { vec4 pixg[]; };  // (G, delta; -1 where invalid)
+layout(std430, binding = 3) readonly buffer PixG { vec4 pixg[]; };  // (G, delta; -1 where invalid), tile-major
 layout(std430, binding = 12) readonly buffer FineLists { int flist[]; };
 layout(std430, binding = 13) readonly buffer FineOff { ivec2 fine[]; };
 layout(std430, binding = 14) readonly buffer PassTiles { ivec4 pass_tiles[]; };  // (tile, state slot, first, last)
@@ -154,7 +154,7 @@ void main() {
 #if (STEP == 2 || (STEP == 0 && !HAS_LINE)) && MITER
     // gpstep, and bstep without lines (their width is in pixels by the derivatives), with the miter
     // mask read the direction and delta only: one vec4 a pixel
-    vec4 pg = in_map ? PIXG(pix) : vec4(0.0, 0.0, 0.0, -1.0);
+    vec4 pg = PIXG(tile * TILE * TILE + int(gl_LocalInvocationIndex));  // tile-major; -1 past the map's edge
     bool valid = pg.w >= 0.0;
     vec3 G = pg.xyz;
     vec4 d0 = vec4(0.0, 0.0, 0.0, max(pg.w, 0.0));

@@ -265,7 +265,12 @@ class Rasterizer:
         self._cones_serial = load_shader(ctx, "raster/tile_cones.comp", {"SERIAL": 1})
         self.map_buf = ctx.buffer(reserve=self.H * self.W * 16)
         self.deriv_buf = ctx.buffer(reserve=self.H * self.W * 32)
-        self.pixg_buf = ctx.buffer(reserve=self.H * self.W * 16)  # (G, delta; -1 invalid): read by gpstep, bstep
+        # (G, delta; -1 invalid), tile-major (map_prep.comp): read by gpstep and bstep; the pixels of the
+        # edge tiles past the map stay invalid
+        n_fine = -(-self.H // tile) * -(-self.W // tile) * tile * tile
+        pix_init = np.zeros((n_fine, 4), np.float32)
+        pix_init[:, 3] = -1.0
+        self.pixg_buf = ctx.buffer(pix_init.tobytes())
         # binning levels: fine tiles of `tile` px, then `coarse` times larger until >= 128 px; the
         # top level is binned in numpy, the others on the GPU. Cones for both ramp margins.
         self.levels = []
@@ -341,6 +346,8 @@ class Rasterizer:
         self.deriv_buf.bind_to_storage_buffer(1)
         self.pixg_buf.bind_to_storage_buffer(2)
         self._prep["size"] = (self.W, self.H)
+        _set(self._prep, "tile", self.tile)
+        _set(self._prep, "tiles_x", -(-self.W // self.tile))
         self._prep.run(-(-self.W // 16), -(-self.H // 16))
         ctx.memory_barrier()
         for lv in self.levels:
