@@ -31,10 +31,24 @@ layout(std430, binding = 8) readonly buffer Meta { int fmeta[]; };       // mate
 layout(std430, binding = 10) buffer Kept { int n_kept; int kept[]; };
 uniform int n_faces;
 uniform int cull_back;
+// TEXFETCH 1: the vertex and face reads through buffer textures of the same buffers
+// (toolkit/gl/buffer_texture.py: llvmpipe loads an SSBO element at a per-invocation index lane by lane)
+#ifndef TEXFETCH
+#define TEXFETCH 0
+#endif
+#if TEXFETCH
+layout(binding = 0) uniform usamplerBuffer t_rel;   // one double a texel (rg32ui)
+layout(binding = 1) uniform isamplerBuffer t_faces;
+#define REL(i) packDouble2x32(texelFetch(t_rel, i).xy)
+#define FACES(i) texelFetch(t_faces, i).x
+#else
+#define REL(i) rel[i]
+#define FACES(i) faces[i]
+#endif
 #define PRIM_NQ 16
 #define DET_EPS 1e-12lf
 
-dvec3 vtx(int i) { return dvec3(rel[3 * i], rel[3 * i + 1], rel[3 * i + 2]); }
+dvec3 vtx(int i) { return dvec3(REL(3 * i), REL(3 * i + 1), REL(3 * i + 2)); }
 
 // a . b summed as numpy's einsum sums a last axis of 3: (x + z) + y
 double dot3(dvec3 a, dvec3 b) {
@@ -97,7 +111,7 @@ void main() {
     int f = int(gl_GlobalInvocationID.x);
     if (f >= n_faces) return;
 #endif
-    int ia = faces[3 * f], ib = faces[3 * f + 1], ic = faces[3 * f + 2];
+    int ia = FACES(3 * f), ib = FACES(3 * f + 1), ic = FACES(3 * f + 2);
     dvec3 A = vtx(ia), B = vtx(ib), C = vtx(ic);
     double la, lb, lc;
     dvec3 ah = unit3(A, la), bh = unit3(B, lb), ch = unit3(C, lc);

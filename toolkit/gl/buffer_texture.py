@@ -19,7 +19,7 @@ import ctypes
 import functools
 
 GL_TEXTURE_BUFFER = 0x8C2A
-FORMATS = {"rgba32f": 0x8814, "r32i": 0x8235, "rg32i": 0x823B, "rgba32i": 0x8D82, "rgba32ui": 0x8D70}
+FORMATS = {"rgba32f": 0x8814, "r32i": 0x8235, "rg32i": 0x823B, "rg32ui": 0x823C, "rgba32i": 0x8D82, "rgba32ui": 0x8D70}
 
 
 @functools.lru_cache(maxsize=1)
@@ -51,7 +51,8 @@ def available(ctx) -> bool:
 
 class BufferTexture:
     """One texture name viewing a buffer as ``fmt`` texels (``"rgba32f"``: vec4, ``"r32i"``: int,
-    ``"rg32i"``: ivec2, ``"rgba32i"``: ivec4, ``"rgba32ui"``: uvec4).
+    ``"rg32i"``: ivec2, ``"rg32ui"``: uvec2 (e.g. a double, through ``packDouble2x32``), ``"rgba32i"``:
+    ivec4, ``"rgba32ui"``: uvec4).
 
     :meth:`bind` attaches the buffer and binds the texture to a unit, every call: a buffer released
     and re-made (grown) may come back under the same GL name, so a cached attachment could point at

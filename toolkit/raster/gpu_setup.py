@@ -22,7 +22,7 @@ import dataclasses
 
 import numpy as np
 
-from toolkit.gl import load_shader
+from toolkit.gl import buffer_texture, load_shader
 from toolkit.raster.primitives import FLAG_BUMP, FLAG_NORMAL, FLAG_TEXTURE, _tangents, _topology
 
 GPU_SHADINGS = ("unlit", "phong")  # flat and gouraud are lit per face / per vertex on the CPU
@@ -98,13 +98,19 @@ COMPACT_CULL = True
 class GpuTriangleSetup:
     """The two setup passes and the static per-mesh buffers of one GL context."""
 
-    def __init__(self, ctx):
+    def __init__(self, ctx, buffer_textures: bool | None = None):
         self.ctx = ctx
-        self._tri = load_shader(ctx, "raster/setup_tri.comp")
+        if buffer_textures is None:
+            buffer_textures = buffer_texture.available(ctx)
+        # setup_tri.comp reads the vertices and faces through buffer textures where the context has them
+        self._btex = ({"rel": buffer_texture.BufferTexture(ctx, "rg32ui"), "faces": buffer_texture.BufferTexture(ctx, "r32i")}
+                      if buffer_textures else None)
+        tex = {"TEXFETCH": int(self._btex is not None)}
+        self._tri = load_shader(ctx, "raster/setup_tri.comp", tex)
         self._soft = load_shader(ctx, "raster/setup_soft.comp")
         # with back faces culled: a winding pass, then the setup of the kept faces only (setup_tri.comp)
-        self._cull = load_shader(ctx, "raster/setup_tri.comp", {"COMPACT": 1, "PASS": 0})
-        self._tri_kept = load_shader(ctx, "raster/setup_tri.comp", {"COMPACT": 1, "PASS": 1})
+        self._cull = load_shader(ctx, "raster/setup_tri.comp", {"COMPACT": 1, "PASS": 0, **tex})
+        self._tri_kept = load_shader(ctx, "raster/setup_tri.comp", {"COMPACT": 1, "PASS": 1, **tex})
         self._soft_kept = load_shader(ctx, "raster/setup_soft.comp", {"COMPACT": 1})
         self._static: _Static | None = None
         self._frame: dict = {}
@@ -195,6 +201,9 @@ class GpuTriangleSetup:
                              (5, b["state"]), (6, b["key"]), (7, b["attr"]), (8, b["meta"]), (9, b["capsin"]),
                              (10, b["kept"])):
             buf.bind_to_storage_buffer(binding)
+        if self._btex is not None:  # units as in setup_tri.comp
+            self._btex["rel"].bind(b["rel"], 0)
+            self._btex["faces"].bind(b["faces"], 1)
         groups = -(-F // 64)
         all_rows = int(bool(st.flags or other_flags))
         if cull_back and COMPACT_CULL:
@@ -237,6 +246,9 @@ class GpuTriangleSetup:
             self._static = None
         for p in (self._tri, self._soft, self._cull, self._tri_kept, self._soft_kept):
             p.release()
+        for t in (self._btex or {}).values():
+            t.release()
+        self._btex = None
 
 
 def _uniforms(prog, **values):
