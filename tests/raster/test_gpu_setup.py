@@ -11,9 +11,9 @@ from toolkit.raster.gpu_setup import GpuTriangleSetup
 from toolkit.raster.primitives import _setup_mesh, build_primitives
 
 
-def _gpu_records(ctx, scene, eye, cull_back=False):
+def _gpu_records(ctx, scene, eye, cull_back=False, buffer_textures=None):
     F = scene.triangle_count
-    g = GpuTriangleSetup(ctx)
+    g = GpuTriangleSetup(ctx, buffer_textures=buffer_textures)
     pb, bb = ctx.buffer(reserve=256 * F), ctx.buffer(reserve=16 * F)
     try:
         n, pbin, drawn, _, _ = g.run(scene, eye, pb, bb, cull_back=cull_back)
@@ -50,9 +50,10 @@ def _hard_mesh(rng, offset):
     return V, F
 
 
+@pytest.mark.parametrize("buffer_textures", [False, None])
 @pytest.mark.parametrize("cull_back", [False, True])
 @pytest.mark.parametrize("offset", [0.0, 1e6])
-def test_gpu_records_equal_the_cpu_records_bit_for_bit(gl_ctx, rng, cull_back, offset):
+def test_gpu_records_equal_the_cpu_records_bit_for_bit(gl_ctx, rng, cull_back, offset, buffer_textures):
     """Every drawn face's 16 rows equal pack_primitives(build_primitives(...)) exactly, the same faces
     are drawn, and far from the origin nothing is lost (the eye is subtracted in float64)."""
     V, F = _hard_mesh(rng, offset)
@@ -60,7 +61,7 @@ def test_gpu_records_equal_the_cpu_records_bit_for_bit(gl_ctx, rng, cull_back, o
     cols = rng.random((len(V), 3))
     mesh = Mesh(V, F, colors=cols)
     sc = Scene(meshes=[mesh], materials=[Material(color=(0.9, 0.5, 0.7), shading="unlit")])
-    grec, pbin, drawn = _gpu_records(gl_ctx, sc, eye, cull_back)
+    grec, pbin, drawn = _gpu_records(gl_ctx, sc, eye, cull_back, buffer_textures)
     crec, kept, prims = _cpu_records(mesh, sc, eye, cull_back)
     assert 0 < len(kept) < len(F)  # some faces culled, some drawn
     assert set(np.flatnonzero(drawn)) == set(kept)
