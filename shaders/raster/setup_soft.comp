@@ -12,6 +12,31 @@ layout(std430, binding = 5) readonly buffer State { int state[]; };
 layout(std430, binding = 6) readonly buffer Keys { double key[]; };
 layout(std430, binding = 7) readonly buffer Attr { vec4 attr[]; };      // (F, 8) rows 8-15, stored winding
 layout(std430, binding = 8) readonly buffer Meta { int fmeta[]; };      // material | flags << 16 | face normal << 24
+// TEXFETCH 1: the per-face reads through buffer textures of the same buffers (toolkit/gl/buffer_texture.py)
+#ifndef TEXFETCH
+#define TEXFETCH 0
+#endif
+#if TEXFETCH
+layout(binding = 0) uniform isamplerBuffer t_code;
+layout(binding = 1) uniform isamplerBuffer t_state;
+layout(binding = 2) uniform usamplerBuffer t_key;    // one double a texel (rg32ui)
+layout(binding = 3) uniform samplerBuffer t_attr;
+layout(binding = 4) uniform isamplerBuffer t_meta;
+layout(binding = 5) uniform samplerBuffer t_prim;
+#define CODE(i) texelFetch(t_code, i).x
+#define STATE(i) texelFetch(t_state, i).x
+#define KEY(i) packDouble2x32(texelFetch(t_key, i).xy)
+#define ATTR(i) texelFetch(t_attr, i)
+#define FMETA(i) texelFetch(t_meta, i).x
+#define PRIM(i) texelFetch(t_prim, i)
+#else
+#define CODE(i) code[i]
+#define STATE(i) state[i]
+#define KEY(i) key[i]
+#define ATTR(i) attr[i]
+#define FMETA(i) fmeta[i]
+#define PRIM(i) prim[i]
+#endif
 uniform int n_faces;
 // COMPACT 1: one invocation per face setup_tri.comp kept (its `kept` list), else one per face
 #ifndef COMPACT
@@ -32,34 +57,34 @@ void main() {
     int f = int(gl_GlobalInvocationID.x);
     if (f >= n_faces) return;
 #endif
-    int st = state[f];
+    int st = STATE(f);
     if ((st & 1) == 0) return;
     int fl = (st >> 1) & 1;
-    double kf = key[f];
+    double kf = KEY(f);
     int soft = 7;
     for (int k = 0; k < 3; ++k) {
-        int m = code[3 * f + (fl != 0 ? 2 - k : k)];  // slot k of a flipped face: stored edge 2 - k
+        int m = CODE(3 * f + (fl != 0 ? 2 - k : k));  // slot k of a flipped face: stored edge 2 - k
         if (m < 0) continue;
         int mate = m >> 1;
-        int sm = state[mate];
+        int sm = STATE(mate);
         if ((sm & 1) == 0) continue;  // the neighbour is not drawn: a silhouette, ramped
         if (((m ^ (sm >> 1) ^ fl) & 1) == 0) {
             soft -= 1 << k;  // side by side: internal, tested hard
         } else {
-            double km = key[mate];  // a fold: the farther face (drawn later) moves its ramp inwards
+            double km = KEY(mate);  // a fold: the farther face (drawn later) moves its ramp inwards
             if (km < kf || (km == kf && mate < f)) soft += (1 << (k + 3)) - (1 << k);
         }
     }
     int o = f * PRIM_NQ;
     int bits = soft;
-    if (tie_break(prim[o + 1].xyz)) bits += 1 << 6;
-    if (tie_break(prim[o + 2].xyz)) bits += 1 << 7;
-    if (tie_break(prim[o + 3].xyz)) bits += 1 << 8;
-    int meta = fmeta[f];
+    if (tie_break(PRIM(o + 1).xyz)) bits += 1 << 6;
+    if (tie_break(PRIM(o + 2).xyz)) bits += 1 << 7;
+    if (tie_break(PRIM(o + 3).xyz)) bits += 1 << 8;
+    int meta = FMETA(f);
     prim[o + 5] = vec4(float(bits), 0.0, 0.0, float((meta >> 16) & 0xff));
     int a = 8 * f;
-    vec4 c0 = attr[a], c1 = attr[a + 1], c2 = attr[a + 2];
-    vec4 m0 = attr[a + 3], m1 = attr[a + 4], m2 = attr[a + 5];
+    vec4 c0 = ATTR(a), c1 = ATTR(a + 1), c2 = ATTR(a + 2);
+    vec4 m0 = ATTR(a + 3), m1 = ATTR(a + 4), m2 = ATTR(a + 5);
     if (fl != 0) {  // B and C swapped: colours, normals (a face normal is negated) and uvs
         vec3 t = c1.xyz; c1.xyz = c2.xyz; c2.xyz = t;
         t = m1.xyz; m1.xyz = m2.xyz; m2.xyz = t;
@@ -70,6 +95,6 @@ void main() {
     prim[o + 8] = c0; prim[o + 9] = c1; prim[o + 10] = c2;
     if (all_rows != 0) {  // rows 11-15: normals, the uvs of B and C, tangents (zero for unlit meshes without uvs)
         prim[o + 11] = m0; prim[o + 12] = m1; prim[o + 13] = m2;
-        prim[o + 14] = attr[a + 6]; prim[o + 15] = attr[a + 7];
+        prim[o + 14] = ATTR(a + 6); prim[o + 15] = ATTR(a + 7);
     }
 }

@@ -103,15 +103,16 @@ class GpuTriangleSetup:
         if buffer_textures is None:
             buffer_textures = buffer_texture.available(ctx)
         # setup_tri.comp reads the vertices and faces through buffer textures where the context has them
-        self._btex = ({"rel": buffer_texture.BufferTexture(ctx, "rg32ui"), "faces": buffer_texture.BufferTexture(ctx, "r32i")}
-                      if buffer_textures else None)
+        self._btex = ({k: buffer_texture.BufferTexture(ctx, f) for k, f in
+                       (("rel", "rg32ui"), ("faces", "r32i"), ("code", "r32i"), ("state", "r32i"), ("key", "rg32ui"),
+                        ("attr", "rgba32f"), ("meta", "r32i"), ("prim", "rgba32f"))} if buffer_textures else None)
         tex = {"TEXFETCH": int(self._btex is not None)}
         self._tri = load_shader(ctx, "raster/setup_tri.comp", tex)
-        self._soft = load_shader(ctx, "raster/setup_soft.comp")
+        self._soft = load_shader(ctx, "raster/setup_soft.comp", tex)
         # with back faces culled: a winding pass, then the setup of the kept faces only (setup_tri.comp)
         self._cull = load_shader(ctx, "raster/setup_tri.comp", {"COMPACT": 1, "PASS": 0, **tex})
         self._tri_kept = load_shader(ctx, "raster/setup_tri.comp", {"COMPACT": 1, "PASS": 1, **tex})
-        self._soft_kept = load_shader(ctx, "raster/setup_soft.comp", {"COMPACT": 1})
+        self._soft_kept = load_shader(ctx, "raster/setup_soft.comp", {"COMPACT": 1, **tex})
         self._static: _Static | None = None
         self._frame: dict = {}
         self._rel = np.zeros((0, 3))
@@ -217,6 +218,7 @@ class GpuTriangleSetup:
                 _uniforms(self._tri_kept, n_faces=F, cull_back=1)
                 self._tri_kept.run(-(-kept // 64))
                 self.ctx.memory_barrier()
+                self._bind_soft(b, prim_buf)
                 _uniforms(self._soft_kept, n_faces=F, all_rows=all_rows)
                 self._soft_kept.run(-(-kept // 64))
                 self.ctx.memory_barrier()
@@ -224,6 +226,7 @@ class GpuTriangleSetup:
             _uniforms(self._tri, n_faces=F, cull_back=int(bool(cull_back)))
             self._tri.run(groups)
             self.ctx.memory_barrier()
+            self._bind_soft(b, prim_buf)
             _uniforms(self._soft, n_faces=F, all_rows=all_rows)
             self._soft.run(groups)
             self.ctx.memory_barrier()
@@ -239,6 +242,12 @@ class GpuTriangleSetup:
         pbin[:, 3] = bcap
         pbin_buf.write(pbin.tobytes())
         return F, pbin, drawn, st.flags, bcap
+
+    def _bind_soft(self, b, prim_buf):
+        if self._btex is not None:  # units as in setup_soft.comp
+            for name, buf, unit in (("code", b["code"], 0), ("state", b["state"], 1), ("key", b["key"], 2),
+                                    ("attr", b["attr"], 3), ("meta", b["meta"], 4), ("prim", prim_buf, 5)):
+                self._btex[name].bind(buf, unit)
 
     def release(self):
         if self._static is not None:
