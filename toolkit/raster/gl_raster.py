@@ -11,26 +11,32 @@ Per frame (:meth:`Rasterizer.render`):
 
 1. float64 setup: the unlit and Phong meshes on the GPU in the depth mode
    (:class:`toolkit.raster.gpu_setup.GpuTriangleSetup`: the eye subtracted in float64 on the CPU, then
-   the same formulas in float64 compute passes, records in face order); everything else on the CPU
+   the same formulas in float64 compute passes, records in face order; with back faces culled, a
+   winding pass first and the setup of the kept faces only); everything else on the CPU
    (:func:`toolkit.raster.primitives.build_primitives`: triangles oriented, sorted front to back),
    packed to float32 after them;
 2. coarse binning in numpy (:func:`toolkit.raster.binning.coarse_lists`): ordered per-coarse-tile
    lists of the primitives whose bounding cap meets the tile's cone;
-3. ``bin_refine.comp`` once per finer level: one invocation per child tile filters its
-   parent's list (cap against cone; at the finest level also the triangle's edges against the
-   cone), order preserved, no atomics or barriers; the per-entry reads go through buffer textures
-   (:mod:`toolkit.gl.buffer_texture`) where the context has them;
+3. ``bin_refine.comp`` once per finer level: one invocation per parent tile walks its list once
+   and appends each primitive to the lists of the children it may touch (cap against cone; at the
+   finest level also the triangle's edges against the cone), order preserved, no atomics or
+   barriers;
 4. ``raster.comp``: one invocation per pixel, one workgroup per fine tile and chunk of its list
    (:func:`raster_plan`: chunks of :data:`CHUNK`, the last one by a 4-, 8-, 16- or 32-entry program),
    evaluates only the primitives of its tile's list, so the cost follows the covered pixels. The
    chunk is staged in shared memory and evaluated in straight-line code (a read at one index for the
-   whole workgroup, outside loops, is one load on llvmpipe); the pixel's state goes from chunk to
-   chunk through a buffer. ``raster_clear.comp`` clears the tiles with an empty list that the previous
-   frame wrote;
+   whole workgroup, outside loops, is one load on llvmpipe); the depth test keeps one unsigned key
+   per pixel (distance bits, sign bit set where the pixel centre is outside); the pixel's state goes
+   from chunk to chunk through a buffer. ``raster_clear.comp`` clears the tiles with an empty list
+   that the previous frame wrote;
 5. ``shade.comp``: per-pixel lighting of Phong-shaded materials.
 
 Shaders are specialized per frame with ``#define`` s (step, hidden-surface mode, the primitive kinds
 and attributes present): llvmpipe executes both sides of a divergent branch, so unused paths cost.
+Reads at a per-invocation index (lists, records, map pixels, setup inputs) go through buffer
+textures of the same buffers (:mod:`toolkit.gl.buffer_texture`) where the context has them:
+llvmpipe loads such an SSBO element lane by lane behind branches, a texel with vector address
+arithmetic (``buffer_textures=False``: the SSBOs, the same frames bit for bit).
 """
 
 from __future__ import annotations
