@@ -439,10 +439,13 @@ def test_raster_plan_chunks_every_list_in_order(chunk):
         firsts = [f for f, _ in seen[t]]
         assert firsts == list(range(0, int(c), chunk)) and (not seen[t] or seen[t][-1][1] == 1)
     sizes = {tuple(row): c for c, e in plan for row in e.tolist()}
-    # the last chunk goes to the smallest program that holds it: 4, 8, 16 or chunk entries
-    assert sizes[(1, -1, 0, 1)] == 4 and sizes[(5, -1, 0, 1)] == 8 and sizes[(6, -1, 0, 1)] == 16
+    # the last chunk goes to the smallest program that holds it: 4, 8, 12, 16, 24 or chunk entries
+    assert sizes[(1, -1, 0, 1)] == 4 and sizes[(5, -1, 0, 1)] == 8 and sizes[(6, -1, 0, 1)] == 12
+    assert sizes[(2, -1, 0, 1)] == 16
     if chunk == 32:
-        assert sizes[(3, -1, 0, 1)] == 32 and sizes[(4, 0, 32, 1)] == 8 and sizes[(8, 1, 64, 1)] == 8
+        assert sizes[(3, -1, 0, 1)] == 24 and sizes[(4, 0, 32, 1)] == 8 and sizes[(8, 1, 64, 1)] == 8
+    else:
+        assert sizes[(3, 0, 16, 1)] == 4 and sizes[(4, 1, 32, 1)] == 8
 
 
 def test_tiles_a_frame_leaves_empty_are_cleared(gl_ctx, small_map):

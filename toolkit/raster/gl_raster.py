@@ -22,7 +22,7 @@ Per frame (:meth:`Rasterizer.render`):
    finest level also the triangle's edges against the cone), order preserved, no atomics or
    barriers;
 4. ``raster.comp``: one invocation per pixel, one workgroup per fine tile and chunk of its list
-   (:func:`raster_plan`: chunks of :data:`CHUNK`, the last one by a 4-, 8-, 16- or 32-entry program),
+   (:func:`raster_plan`: chunks of :data:`CHUNK`, the last one by a 4- to 32-entry program),
    evaluates only the primitives of its tile's list, so the cost follows the covered pixels. The
    chunk is staged in shared memory and evaluated in straight-line code (a read at one index for the
    whole workgroup, outside loops, is one load on llvmpipe); the depth test keeps one unsigned key
@@ -70,6 +70,11 @@ LOOP_LIMIT = 65_000
 #: compile (textures, bump maps), so they keep 16
 CHUNK = 32
 CHUNK_ATTRS = 16
+#: the programs for a list's last chunk (and CHUNK): a padded position costs as much as a primitive,
+#: so the last chunk takes the smallest that holds it. 12 and 24 besides 4, 8, 16: the padded pairs
+#: of the benchmark frames went from 16% to 8% over the listed pairs (mirror dome) and from 38% to 17%
+#: (fisheye)
+CHUNK_SIZES = (4, 8, 12, 16, 24)
 EDGE_TEST = True
 EDGE_LEVELS = 1
 BIN_GROUP = 8  # bin_refine.comp's workgroup size
@@ -127,8 +132,8 @@ def pack_primitives(prims, out: np.ndarray | None = None) -> np.ndarray:
 def raster_plan(counts: np.ndarray, chunk: int = 16, live: np.ndarray | None = None) -> tuple[list, int]:
     """The raster dispatches of one frame: ``([(program chunk, entries (E, 4) int32), ...], state slots)``.
 
-    Tile ``t``'s list of ``counts[t]`` entries goes in chunks of ``chunk`` and a last one of 4, 8, 16
-    or ``chunk`` entries (the smallest that holds the rest); an entry is ``(tile, state slot, first
+    Tile ``t``'s list of ``counts[t]`` entries goes in chunks of ``chunk`` and a last one of one of
+    :data:`CHUNK_SIZES` below ``chunk``, or ``chunk``, entries (the smallest that holds the rest); an entry is ``(tile, state slot, first
     entry, last?)``, the slot numbering the tiles of more than one chunk. Dispatches run in list
     order: the k-th chunks of every tile after the (k-1)-th. Program chunk 0: the empty tiles (cleared);
     ``live (T,) bool``: the tiles that may need it (the rasterizer passes those with a valid pixel that
@@ -139,7 +144,7 @@ def raster_plan(counts: np.ndarray, chunk: int = 16, live: np.ndarray | None = N
     multi = np.flatnonzero(n_chunks > 1)
     slot = np.full(len(counts), -1, np.int64)
     slot[multi] = np.arange(len(multi))
-    sizes = [s for s in (4, 8, 16) if s < chunk] + [chunk]
+    sizes = [s for s in CHUNK_SIZES if s < chunk] + [chunk]
     plan = []
     empty = np.flatnonzero((counts == 0) if live is None else (counts == 0) & live)
     if len(empty):
@@ -568,7 +573,7 @@ class Rasterizer:
             rec_bufs[0].bind_to_storage_buffer(13)
         ctx.finish()
         t_bin = time.perf_counter()
-        # raster passes: every tile's list in chunks of CHUNK and a last chunk of 4, 8, 16 or CHUNK entries
+        # raster passes: every tile's list in chunks of CHUNK and a last chunk of 4 to CHUNK entries (CHUNK_SIZES)
         # (the smallest program that holds it: a padded position costs as much as a primitive); the k-th
         # chunks of all tiles go together, k in order (the state passes from chunk to chunk). The fine
         # counts come back for this (8 bytes a tile); tiles with an empty list are cleared.
