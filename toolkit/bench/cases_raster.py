@@ -265,7 +265,8 @@ def raster_methods(ctx, cfg) -> list[dict]:
             # the ray caster has nothing to compile or warm: its first (1 spp) run warms the process
             warm[label] = 0 if family == "raycast" and args[0] > 1 else cfg.warmup
         heavy = {label for family, label, args in listed if family == "raycast" and args[0] >= 4}
-        timings = time_round_robin({k: f for k, f in fns.items() if k not in heavy}, repeat=cfg.repeat,
+        rounds = cfg.repeat if cfg.quick else max(cfg.repeat, cfg.raster_rounds)
+        timings = time_round_robin({k: f for k, f in fns.items() if k not in heavy}, repeat=rounds,
                                    warmup={k: w for k, w in warm.items() if k not in heavy})
         for label in heavy:
             timings[label] = time_it(fns[label], repeat=cfg.repeat, warmup=warm[label], budget_s=60)
@@ -291,9 +292,9 @@ def raster_methods(ctx, cfg) -> list[dict]:
             "id": f"raster_{slug}",
             "title": f"Rasterization methods — {wl.name} map, {sc.n_triangles} triangles",
             "intro": f"ms/frame (with readback to numpy) at {w}x{h}, timed round-robin: after the warm-up runs "
-                     f"each of {cfg.repeat} rounds runs every method once, so that the shared machine's slow "
+                     f"each of {rounds} rounds runs every method once, so that the shared machine's slow "
                      "phases hit all methods alike (the 4 and 16 spp ray casts, seconds a frame, are timed on "
-                     "their own). Accuracy of the same {w}x{h} frames on "
+                     f"their own). Accuracy of the same {w}x{h} frames on "
                      f"{ys.shape[0]} random {BLOCK_PX}x{BLOCK_PX} blocks ({int(valid_b.sum())} valid pixels, the "
                      f"same blocks for every method) against ray casting at {GT_GRID}x{GT_GRID} samples per "
                      "pixel (for the baked map the sub-pixel directions are bilinear in the map); measuring at "
