@@ -20,8 +20,9 @@ class BenchConfig:
     repeat: int = 5
     #: rounds of the round-robin timing of the rasterization methods (full run): the sphere
     #: rasterizer and the cube baseline are within 10-20% of each other on the mirror-dome map, where
-    #: five rounds of a noisy VM moved their medians by as much
-    raster_rounds: int = 9
+    #: five rounds of a noisy VM moved their medians by as much; nine took the full run to 933 s, past
+    #: its 15 minutes
+    raster_rounds: int = 7
     warmup: int = 1
     repo: Path = Path(".")
     plots_dir: Path = Path("docs/img/bench")

@@ -102,17 +102,11 @@ class GpuTriangleSetup:
         self.ctx = ctx
         if buffer_textures is None:
             buffer_textures = buffer_texture.available(ctx)
-        # setup_tri.comp reads the vertices and faces through buffer textures where the context has them
+        # both passes read their per-face inputs through buffer textures where the context has them
         self._btex = ({k: buffer_texture.BufferTexture(ctx, f) for k, f in
                        (("rel", "rg32ui"), ("faces", "r32i"), ("code", "r32i"), ("state", "r32i"), ("key", "rg32ui"),
                         ("attr", "rgba32f"), ("meta", "r32i"), ("prim", "rgba32f"))} if buffer_textures else None)
-        tex = {"TEXFETCH": int(self._btex is not None)}
-        self._tri = load_shader(ctx, "raster/setup_tri.comp", tex)
-        self._soft = load_shader(ctx, "raster/setup_soft.comp", tex)
-        # with back faces culled: a winding pass, then the setup of the kept faces only (setup_tri.comp)
-        self._cull = load_shader(ctx, "raster/setup_tri.comp", {"COMPACT": 1, "PASS": 0, **tex})
-        self._tri_kept = load_shader(ctx, "raster/setup_tri.comp", {"COMPACT": 1, "PASS": 1, **tex})
-        self._soft_kept = load_shader(ctx, "raster/setup_soft.comp", {"COMPACT": 1, **tex})
+        self._programs: dict = {}
         self._static: _Static | None = None
         self._frame: dict = {}
         self._rel = np.zeros((0, 3))
@@ -210,25 +204,25 @@ class GpuTriangleSetup:
         if cull_back and COMPACT_CULL:
             # the winding pass lists the faces kept, the float64 setup runs on those only (about half)
             b["kept"].write(np.zeros(1, np.int32).tobytes())
-            _uniforms(self._cull, n_faces=F, cull_back=1)
-            self._cull.run(groups)
+            _uniforms(self._program("cull"), n_faces=F, cull_back=1)
+            self._program("cull").run(groups)
             self.ctx.memory_barrier()
             kept = int(np.frombuffer(b["kept"].read(size=4), dtype=np.int32)[0])
             if kept:
-                _uniforms(self._tri_kept, n_faces=F, cull_back=1)
-                self._tri_kept.run(-(-kept // 64))
+                _uniforms(self._program("tri_kept"), n_faces=F, cull_back=1)
+                self._program("tri_kept").run(-(-kept // 64))
                 self.ctx.memory_barrier()
                 self._bind_soft(b, prim_buf)
-                _uniforms(self._soft_kept, n_faces=F, all_rows=all_rows)
-                self._soft_kept.run(-(-kept // 64))
+                _uniforms(self._program("soft_kept"), n_faces=F, all_rows=all_rows)
+                self._program("soft_kept").run(-(-kept // 64))
                 self.ctx.memory_barrier()
         else:
-            _uniforms(self._tri, n_faces=F, cull_back=int(bool(cull_back)))
-            self._tri.run(groups)
+            _uniforms(self._program("tri"), n_faces=F, cull_back=int(bool(cull_back)))
+            self._program("tri").run(groups)
             self.ctx.memory_barrier()
             self._bind_soft(b, prim_buf)
-            _uniforms(self._soft, n_faces=F, all_rows=all_rows)
-            self._soft.run(groups)
+            _uniforms(self._program("soft"), n_faces=F, all_rows=all_rows)
+            self._program("soft").run(groups)
             self.ctx.memory_barrier()
         pbin = np.frombuffer(pbin_buf.read(size=16 * F), dtype=np.float32).reshape(F, 4).copy()
         sn = np.frombuffer(b["capsin"].read(size=4 * F), dtype=np.float32).astype(np.float64)
@@ -243,6 +237,18 @@ class GpuTriangleSetup:
         pbin_buf.write(pbin.tobytes())
         return F, pbin, drawn, st.flags, bcap
 
+    def _program(self, name: str):
+        """The passes, compiled on first use: "tri" and "soft" (one invocation per face), "cull" (the
+        winding pass), "tri_kept" and "soft_kept" (one invocation per kept face)."""
+        if name not in self._programs:
+            tex = {"TEXFETCH": int(self._btex is not None)}
+            src, extra = {"tri": ("setup_tri", {}), "soft": ("setup_soft", {}),
+                          "cull": ("setup_tri", {"COMPACT": 1, "PASS": 0}),
+                          "tri_kept": ("setup_tri", {"COMPACT": 1, "PASS": 1}),
+                          "soft_kept": ("setup_soft", {"COMPACT": 1})}[name]
+            self._programs[name] = load_shader(self.ctx, f"raster/{src}.comp", {**extra, **tex})
+        return self._programs[name]
+
     def _bind_soft(self, b, prim_buf):
         if self._btex is not None:  # units as in setup_soft.comp
             for name, buf, unit in (("code", b["code"], 0), ("state", b["state"], 1), ("key", b["key"], 2),
@@ -253,8 +259,9 @@ class GpuTriangleSetup:
         if self._static is not None:
             self._static.release()
             self._static = None
-        for p in (self._tri, self._soft, self._cull, self._tri_kept, self._soft_kept):
+        for p in self._programs.values():
             p.release()
+        self._programs.clear()
         for t in (self._btex or {}).values():
             t.release()
         self._btex = None
