@@ -18,11 +18,10 @@ class BenchConfig:
 
     quick: bool = False
     repeat: int = 5
-    #: rounds of the round-robin timing of the rasterization methods (full run): the sphere
-    #: rasterizer and the cube baseline are within 10-20% of each other on the mirror-dome map, where
-    #: five rounds of a noisy VM moved their medians by as much; nine took the full run to 933 s, past
-    #: its 15 minutes
-    raster_rounds: int = 7
+    #: rounds of the round-robin timing of the rasterization methods (full run). Nine took the full
+    #: run to 933 s and seven to 1009 s (a slower phase of the VM), past its 15 minutes; five did it in
+    #: 895 s with the heavy methods in the rounds (they are timed alone now)
+    raster_rounds: int = 5
     warmup: int = 1
     repo: Path = Path(".")
     plots_dir: Path = Path("docs/img/bench")
