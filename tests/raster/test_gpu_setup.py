@@ -165,3 +165,26 @@ def test_buffer_texture_reads_give_the_same_frames(gl_ctx, step):
     assert a.coverage.max() > 0.5
     for name in ("color", "coverage", "depth", "prim_id", "bary"):
         np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=name)
+
+
+def test_buffers_past_the_texture_buffer_limit_fall_back_to_ssbos(gl_ctx, monkeypatch):
+    """A frame whose buffers do not fit in a buffer texture (GL_MAX_TEXTURE_BUFFER_SIZE texels, pretended
+    small here) reads the SSBOs instead: the same frame, not texels read as 0."""
+    from toolkit.gl import buffer_texture
+
+    if not buffer_texture.available(gl_ctx):
+        pytest.skip("no GL 4.5 buffer textures in this context")
+    demo = load_scene("builtin:demo")
+    d, v = rh.MapMaker(rh.fisheye_dirs, (96, 72), fov_deg=200.0).map()
+    eye = np.array([0.0, 0.0, 1.2])
+    with Rasterizer(gl_ctx, d, v, tile=8) as r:
+        want = r.render(demo, eye, "gpstep", "depth")
+        assert not any(dict(k[1]).get("TEXFETCH") == 0 for k in r._programs if k[0] == "raster/raster.comp")
+        fitted = []
+        monkeypatch.setattr(buffer_texture, "fits", lambda ctx, buf, fmt: fitted.append(buf.size <= 4096) or fitted[-1])
+        got = r.render(demo, eye, "gpstep", "depth")
+        ssbo = [k for k in r._programs if k[0] in ("raster/raster.comp", "raster/bin_refine.comp")
+                and dict(k[1]).get("TEXFETCH") == 0]
+    assert False in fitted and ssbo  # a buffer did not fit: the SSBO programs ran
+    for name in ("color", "coverage", "depth", "prim_id"):
+        np.testing.assert_array_equal(getattr(want, name), getattr(got, name), err_msg=name)

@@ -44,6 +44,16 @@ def _gl():
     return fns
 
 
+TEXEL_BYTES = {"rgba32f": 16, "r32i": 4, "rg32i": 8, "rg32ui": 8, "rgba32i": 16, "rgba32ui": 16}
+
+
+def fits(ctx, buf, fmt: str) -> bool:
+    """Whether a buffer texture can view all of ``buf`` as ``fmt`` texels: at most
+    ``GL_MAX_TEXTURE_BUFFER_SIZE`` texels (134M on llvmpipe); beyond it texelFetch would return 0."""
+    limit = int(ctx.info.get("GL_MAX_TEXTURE_BUFFER_SIZE", 0) or 0)
+    return buf.size // TEXEL_BYTES[fmt] <= limit
+
+
 def available(ctx) -> bool:
     """Whether buffer textures can be made in ``ctx`` (GL 4.5: ``glCreateTextures``, ``glTextureBuffer``)."""
     return ctx.version_code >= 450 and _gl() is not None

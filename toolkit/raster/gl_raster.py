@@ -545,19 +545,24 @@ class Rasterizer:
         defines.update({"HAS_TRI": int(TRI in kinds), "HAS_LINE": int(LINE in kinds),
                         "HAS_PARTICLE": int(PARTICLE in kinds), "NEED_TEX": int(bool(fl & FLAG_TEXTURE)),
                         "NEED_NORMAL": int(bool(fl & FLAG_NORMAL)), "NEED_BUMP": int(bool(fl & FLAG_BUMP))})
-        if self._btex is not None:  # units as in bin_refine.comp
+        # buffer textures where every buffer they view fits in one (GL_MAX_TEXTURE_BUFFER_SIZE texels;
+        # the lists of a huge scene may not): else this frame reads the SSBOs
+        fit = lambda b, f: buffer_texture.fits(ctx, b, f)  # noqa: E731
+        bin_tex = (self._btex is not None and fit(prim_buf, "rgba32f") and fit(pbin_buf, "rgba32f")
+                   and all(fit(b, "r32i") for b in list_bufs))
+        if bin_tex:  # units as in bin_refine.comp
             self._btex["prim"].bind(prim_buf, 5)
             self._btex["pbin"].bind(pbin_buf, 6)
         chain = levels[::-1]
         for k in range(1, len(chain)):
             child, parent = chain[k], chain[k - 1]
             edge = int(k >= len(chain) - EDGE_LEVELS and EDGE_TEST)
-            binp = self._program("raster/bin_refine.comp", {"TEXFETCH": int(self._btex is not None),
+            binp = self._program("raster/bin_refine.comp", {"TEXFETCH": int(bin_tex),
                                                              "FACTOR": self.coarse, "EDGE_TEST": edge,
                                                              "BIN_GROUP": BIN_GROUP})
             child[("buf", bool(miter))].bind_to_storage_buffer(3)
             list_bufs[k - 1].bind_to_storage_buffer(5)
-            if self._btex is not None:
+            if bin_tex:
                 self._btex["plist"].bind(list_bufs[k - 1], 7)
             rec_bufs[k - 1].bind_to_storage_buffer(6)
             list_bufs[k].bind_to_storage_buffer(12)
@@ -588,7 +593,9 @@ class Rasterizer:
         state_buf = self._reserve("state", 48 * self.tile * self.tile * max(n_slots, 1))
         state_buf.bind_to_storage_buffer(15)
         self.pixg_buf.bind_to_storage_buffer(3)
-        if self._btex is not None and RASTER_TEXFETCH:  # units as in raster.comp
+        ras_tex = (bin_tex and RASTER_TEXFETCH and fit(pass_buf, "rgba32i") and fit(rec_bufs[-1], "rg32i")
+                   and fit(state_buf, "rgba32ui") and fit(self.deriv_buf, "rgba32f"))
+        if ras_tex:  # units as in raster.comp
             self._btex["flist"].bind(list_bufs[-1], 7)
             self._btex["map"].bind(self.map_buf, 3)
             self._btex["deriv"].bind(self.deriv_buf, 4)
@@ -602,7 +609,7 @@ class Rasterizer:
                 prog = self._program("raster/raster_clear.comp", {"TILE": self.tile, "NEED_NORMAL": defines["NEED_NORMAL"]})
             else:
                 prog = self._program("raster/raster.comp", {**defines, "CHUNK": chunk,
-                                                            "TEXFETCH": int(self._btex is not None and RASTER_TEXFETCH)})
+                                                            "TEXFETCH": int(ras_tex)})
             _set(prog, "size", (self.W, self.H))
             _set(prog, "tiles_x", self.tiles_x)
             _set(prog, "tile_base", base)

@@ -107,6 +107,7 @@ class GpuTriangleSetup:
                        (("rel", "rg32ui"), ("faces", "r32i"), ("code", "r32i"), ("state", "r32i"), ("key", "rg32ui"),
                         ("attr", "rgba32f"), ("meta", "r32i"), ("prim", "rgba32f"))} if buffer_textures else None)
         self._programs: dict = {}
+        self._tex = False  # this frame reads through the buffer textures (set per frame in run)
         self._static: _Static | None = None
         self._frame: dict = {}
         self._rel = np.zeros((0, 3))
@@ -196,7 +197,10 @@ class GpuTriangleSetup:
                              (5, b["state"]), (6, b["key"]), (7, b["attr"]), (8, b["meta"]), (9, b["capsin"]),
                              (10, b["kept"])):
             buf.bind_to_storage_buffer(binding)
-        if self._btex is not None:  # units as in setup_tri.comp
+        fit = lambda buf, f: buffer_texture.fits(self.ctx, buf, f)  # noqa: E731
+        self._tex = (self._btex is not None and fit(b["rel"], "rg32ui") and fit(prim_buf, "rgba32f")
+                     and fit(b["attr"], "rgba32f") and fit(b["code"], "r32i") and fit(b["faces"], "r32i"))
+        if self._tex:  # units as in setup_tri.comp
             self._btex["rel"].bind(b["rel"], 0)
             self._btex["faces"].bind(b["faces"], 1)
         groups = -(-F // 64)
@@ -239,18 +243,20 @@ class GpuTriangleSetup:
 
     def _program(self, name: str):
         """The passes, compiled on first use: "tri" and "soft" (one invocation per face), "cull" (the
-        winding pass), "tri_kept" and "soft_kept" (one invocation per kept face)."""
-        if name not in self._programs:
-            tex = {"TEXFETCH": int(self._btex is not None)}
+        winding pass), "tri_kept" and "soft_kept" (one invocation per kept face); reading through the
+        buffer textures when this frame's buffers fit in them (``self._tex``)."""
+        key = (name, self._tex)
+        if key not in self._programs:
+            tex = {"TEXFETCH": int(self._tex)}
             src, extra = {"tri": ("setup_tri", {}), "soft": ("setup_soft", {}),
                           "cull": ("setup_tri", {"COMPACT": 1, "PASS": 0}),
                           "tri_kept": ("setup_tri", {"COMPACT": 1, "PASS": 1}),
                           "soft_kept": ("setup_soft", {"COMPACT": 1})}[name]
-            self._programs[name] = load_shader(self.ctx, f"raster/{src}.comp", {**extra, **tex})
-        return self._programs[name]
+            self._programs[key] = load_shader(self.ctx, f"raster/{src}.comp", {**extra, **tex})
+        return self._programs[key]
 
     def _bind_soft(self, b, prim_buf):
-        if self._btex is not None:  # units as in setup_soft.comp
+        if self._tex:  # units as in setup_soft.comp
             for name, buf, unit in (("code", b["code"], 0), ("state", b["state"], 1), ("key", b["key"], 2),
                                     ("attr", b["attr"], 3), ("meta", b["meta"], 4), ("prim", prim_buf, 5)):
                 self._btex[name].bind(buf, unit)
