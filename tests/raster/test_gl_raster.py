@@ -273,10 +273,39 @@ def test_gl_specialized_scenes(gl_ctx, what):
                 assert g.coverage.sum() > 10
 
 
+@pytest.mark.parametrize("n", [2, 3])
+def test_gpu_box_resolve_equals_the_numpy_box_filter_of_the_subpixel_frame(gl_ctx, n):
+    """The GPU resolve (resolve.comp) of a supersampled frame equals box_resolve applied to the same
+    sub-pixel frame read back whole: colour, coverage, depth (mean over covered sub-samples),
+    prim id and barycentrics (the largest-coverage sub-sample), with invalid sub-samples (the
+    fisheye's corners) left out."""
+    from toolkit.raster.result import box_resolve
+
+    mm = rh.MapMaker(rh.fisheye_dirs, (40, 30), fov_deg=180.0)
+    d, v = mm.map()
+    hi = rh.MapMaker(rh.fisheye_dirs, (40 * n, 30 * n), fov_deg=180.0).map()
+    assert not hi[1].all()  # the corners are invalid sub-samples
+    V = np.array([[3.0, -2.0, -1.7], [3.0, 2.2, -0.3], [2.5, 0.1, 2.0],
+                  [2.0, -1.0, -3.0], [2.2, 1.5, 1.0], [1.5, -3.5, 1.5]])
+    cols = np.array([[1.0, 0, 0], [0, 1.0, 0], [0, 0, 1.0], [1.0, 1, 0], [0, 1.0, 1], [1.0, 0, 1]])
+    sc = Scene(meshes=[Mesh(V, [[0, 1, 2], [3, 4, 5]], colors=cols)])
+    with Rasterizer(gl_ctx, d, v, tile=8, supersample=n, subpixel_map=hi) as r:
+        g = r.render(sc, np.zeros(3), "pstep", "depth")
+    with Rasterizer(gl_ctx, hi[0], hi[1], tile=8) as r:
+        raw = r.render(sc, np.zeros(3), "pstep", "depth")
+    ref = box_resolve(raw, hi[1], n)
+    assert g.coverage.shape == v.shape and 0 < (g.coverage > 0).sum() < v.sum()
+    assert ((g.coverage > 0) & (g.coverage < 1)).sum() > 20  # edge pixels: partial blocks are exercised
+    np.testing.assert_allclose(g.coverage, ref.coverage, atol=1e-6)
+    np.testing.assert_allclose(g.color, ref.color, atol=1e-6)
+    np.testing.assert_allclose(g.depth, ref.depth, rtol=1e-6, atol=1e-6)
+    np.testing.assert_array_equal(g.prim_id, ref.prim_id)
+    np.testing.assert_allclose(g.bary, ref.bary, atol=1e-6)
+
+
 def test_supersampling_matches_the_reference_on_the_subpixel_map_and_is_more_accurate(gl_ctx):
     """ss2: the GL frame equals the float64 reference rasterized into the 2x map and box-filtered,
     and its edge error against a 16x16 ray cast is below single-sample pstep's."""
-    from toolkit.raster.map_input import supersampled_map
     from toolkit.raster.result import box_resolve
 
     mm = rh.MapMaker(rh.fisheye_dirs, (64, 48), fov_deg=180.0)

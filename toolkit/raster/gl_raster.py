@@ -55,7 +55,7 @@ from toolkit.raster.gpu_setup import GpuTriangleSetup, gpu_meshes
 from toolkit.raster.primitives import FLAG_BUMP, FLAG_NORMAL, FLAG_TEXTURE, LINE, PARTICLE, TRI, build_primitives
 from toolkit.raster.reference import check_options
 from toolkit.raster.steps import tie_break
-from toolkit.raster.result import GLRasterResult, RasterResult, box_resolve
+from toolkit.raster.result import GLRasterResult, RasterResult
 from toolkit.shading.lighting import LIGHT_CODES, REFLECTION_CODES
 
 PRIM_NQ = 16
@@ -222,8 +222,9 @@ class Rasterizer:
         default ``"grad"`` matches :func:`toolkit.raster.rasterize_reference`.
     supersample : int
         ``n``: rasterize ``n x n`` sub-pixel directions per pixel (an ``(n H, n W)`` map, the steps'
-        ramps one sub-pixel wide) and box-filter them (:func:`toolkit.raster.result.box_resolve`): the
-        accuracy knob past pstep's single-sample ramps, at about ``n^2`` times the cost.
+        ramps one sub-pixel wide) and box-filter them on the GPU (``resolve.comp``, the same filter as
+        :func:`toolkit.raster.result.box_resolve`; only the resolved frame is read back): the accuracy
+        knob past pstep's single-sample ramps, at about ``n^2`` times the raster cost.
     subpixel_map : ((n H, n W, 3), (n H, n W)), optional
         The sub-pixel directions and validity when the map has an exact model (else bilinear in the
         map, :func:`toolkit.raster.map_input.supersampled_map`).
@@ -302,6 +303,8 @@ class Rasterizer:
             ty, tx = np.divmod(np.arange(lv["n"]), lv["nx"])
             lv["parent"] = (ty // coarse) * up["nx"] + tx // coarse
         self.out_buf = ctx.buffer(reserve=self.H * self.W * 32)
+        # the box-filtered frame of a supersampled map (resolve.comp), the one read back
+        self.res_buf = ctx.buffer(reserve=self.out_size[0] * self.out_size[1] * 32) if supersample > 1 else None
         self.nrm_buf = ctx.buffer(reserve=self.H * self.W * 16)
         self._set_map_arrays(dirs, valid)
 
@@ -628,6 +631,14 @@ class Rasterizer:
             ctx.memory_barrier()
             ctx.finish()
             shading_ms = 1e3 * (time.perf_counter() - ts)
+        if self.supersample > 1:  # the box filter on the GPU: only the resolved frame is read back
+            res_prog = self._program("raster/resolve.comp", {"N": self.supersample})
+            self.map_buf.bind_to_storage_buffer(0)
+            self.out_buf.bind_to_storage_buffer(1)
+            self.res_buf.bind_to_storage_buffer(2)
+            _set(res_prog, "size", (self.out_size[1], self.out_size[0]))
+            res_prog.run(-(-self.out_size[1] // 16), -(-self.out_size[0] // 16))
+            ctx.memory_barrier()
         ctx.finish()
         t3 = time.perf_counter()
         timings = {"setup": 1e3 * (t1 - t0), "upload": 1e3 * (t2 - t1), "gpu": 1e3 * (t3 - t2), "shading": shading_ms}
@@ -647,18 +658,17 @@ class Rasterizer:
         # fresh per frame (results never alias), with 4 KB pages: a fresh 66 MB array in 2 MB pages cost
         # 90-1450 ms of page faults per 1920x1080 frame on the benchmark VM (see small_pages)
         with small_pages():
-            out = np.empty((self.H, self.W, 2, 4), np.float32)
-        self.out_buf.read_into(out)
+            out = np.empty(self.out_size + (2, 4), np.float32)
+        (self.res_buf if self.supersample > 1 else self.out_buf).read_into(out)
         res = GLRasterResult(color=out[..., 0, :3], coverage=out[..., 0, 3], depth=out[..., 1, 0],
                              fragment=out[..., 1, :], prims=prims_out, timings_ms=timings,
                              primitives=n_drawn)
-        if self.supersample > 1:
-            res = box_resolve(res, self.valid, self.supersample)
         res.timings_ms["readback"] = 1e3 * (time.perf_counter() - t3)
         return res
 
     def release(self) -> None:
         for b in [self.map_buf, self.deriv_buf, self.pixg_buf, self.out_buf, self.nrm_buf,
+                  *([self.res_buf] if self.res_buf is not None else []),
                   *[lv[("buf", m)] for lv in self.levels for m in (True, False)], *self._bufs.values()]:
             b.release()
         self._prep.release()
