@@ -58,6 +58,39 @@ def test_raycast_quad_coverage_matches_solid_angle_footprint():
     np.testing.assert_allclose(fr.depth[inside], 2.0 / d[inside][:, 2], rtol=1e-3)
 
 
+def test_raycast_chunks_and_colours(monkeypatch):
+    """The frame does not depend on how the rays are chunked (chunks that split a pixel's samples
+    included), and a sample's colour is the barycentric mix of its face's vertex colours: on the
+    quad's diagonal-free half x > y > 0 (face 0,1,2) the colour of a fully covered pixel is the
+    mean over its samples of the exact per-sample interpolation."""
+    import toolkit.bench.baselines as bl
+
+    d, v = fisheye_map(96, 80)
+    v[::7, ::5] = False  # scattered invalid pixels
+    verts, faces, cols = scene_quad()
+    sd, sv = interpolate_map(d, v, subpixel_offsets(3))
+    sv[1::3, :, 4] = False  # and invalid single samples
+    whole = raycast_render(verts, faces, cols, sd, sv, np.zeros(3))
+    monkeypatch.setattr(bl, "RAY_CHUNK", 37)  # 4 pixels of 9 samples and one sample over
+    parts = raycast_render(verts, faces, cols, sd, sv, np.zeros(3))
+    for a, b in ((whole.coverage, parts.coverage), (whole.color, parts.color), (whole.depth, parts.depth)):
+        np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-12)
+    assert np.isfinite(whole.color).all() and np.all(whole.coverage[~v] == 0)
+    # per-sample barycentric colour of face (0, 1, 2) at z = 2: x = -1 + 2 b1 + 2 b2, y = -1 + 2 b2
+    with np.errstate(invalid="ignore", divide="ignore"):
+        px, py = 2.0 * sd[..., 0] / sd[..., 2], 2.0 * sd[..., 1] / sd[..., 2]
+    b2 = (py + 1) / 2
+    b1 = (px + 1) / 2 - b2
+    b0 = 1 - b1 - b2
+    exp = (b0[..., None] * cols[0] + b1[..., None] * cols[1] + b2[..., None] * cols[2])
+    face0 = sv & (sd[..., 2] > 0) & (px > py + 0.05) & (px < 0.95) & (py > -0.95)
+    pick = face0.all(axis=-1) & (whole.coverage == 1.0)
+    assert pick.sum() > 60
+    n = sv.sum(axis=-1)
+    mean = np.where(sv[..., None], exp, 0.0).sum(axis=2)[pick] / n[pick][:, None]
+    np.testing.assert_allclose(whole.color[pick], mean, atol=1e-5)
+
+
 @pytest.mark.parametrize("samples", [0, 4])
 def test_cube_baseline_agrees_with_raycast(gl_ctx, samples):
     d, v = fisheye_map(96, 96)

@@ -87,34 +87,42 @@ def raycast_render(
     scene = o3d.t.geometry.RaycastingScene()
     scene.add_triangles(o3d.core.Tensor(verts_rel), o3d.core.Tensor(np.asarray(faces, dtype=np.uint32)))
     h, w, k, _ = sample_dirs.shape
-    d = sample_dirs.reshape(-1, 3).astype(np.float32)
-    rays = np.concatenate([np.zeros_like(d), d], axis=1)
-    res = scene.cast_rays(o3d.core.Tensor(rays), nthreads=0)
-    t = res["t_hit"].numpy()
-    prim = res["primitive_ids"].numpy()
-    uv = res["primitive_uvs"].numpy()
-    hit = np.isfinite(t) & sample_valid.reshape(-1)
-    prim_safe = np.where(hit, prim, 0).astype(np.int64)
-    tri = np.asarray(faces)[prim_safe]
-    c = np.asarray(colors, dtype=np.float64)
-    # Open3D's primitive_uvs (u, v) weight vertices 1 and 2; vertex 0 gets 1 - u - v.
-    col = (
-        c[tri[:, 0]] * (1 - uv[:, :1] - uv[:, 1:2]) + c[tri[:, 1]] * uv[:, :1] + c[tri[:, 2]] * uv[:, 1:2]
-    )
-    col = np.where(hit[:, None], col, 0.0).reshape(h, w, k, 3)
-    tt = np.where(hit, t, 0.0).reshape(h, w, k)
-    hitk = hit.reshape(h, w, k)
-    nvalid = np.maximum(sample_valid.sum(axis=-1), 1)
-    nhit = hitk.sum(axis=-1)
-    coverage = nhit / nvalid
-    color = col.sum(axis=2) / nvalid[..., None]
-    depth = np.where(nhit > 0, tt.sum(axis=-1) / np.maximum(nhit, 1), 0.0)
-    pixel_valid = sample_valid.any(axis=-1)
-    return Frame(
-        color=np.where(pixel_valid[..., None], color, 0.0),
-        coverage=np.where(pixel_valid, coverage, 0.0),
-        depth=np.where(pixel_valid, depth, 0.0),
-    )
+    # the three vertex colours of every face, gathered once per hit ray
+    face_col = np.asarray(colors, dtype=np.float32)[np.asarray(faces, dtype=np.int64)]
+    color = np.zeros((h * w, 3))
+    coverage = np.zeros(h * w)
+    depth = np.zeros(h * w)
+    flat_dirs = sample_dirs.reshape(h * w, k, 3)
+    flat_valid = sample_valid.reshape(h * w, k)
+    # pixels in chunks of about RAY_CHUNK rays, and the shading only of the rays that hit: whole-frame
+    # float64 temporaries (16 spp at 1280x720: 15M rays, several 350 MB arrays) cost 10-17 s of page
+    # faults a frame against 1.6 s of ray casting
+    step = max(1, RAY_CHUNK // k)
+    for a in range(0, h * w, step):
+        d = flat_dirs[a:a + step].reshape(-1, 3).astype(np.float32)
+        rays = np.concatenate([np.zeros_like(d), d], axis=1)
+        res = scene.cast_rays(o3d.core.Tensor(rays), nthreads=0)
+        t = res["t_hit"].numpy()
+        ok = flat_valid[a:a + step]
+        n = len(ok)
+        hi = np.flatnonzero(np.isfinite(t) & ok.reshape(-1))
+        pix = hi // k
+        uv = res["primitive_uvs"].numpy()[hi]
+        # Open3D's primitive_uvs (u, v) weight vertices 1 and 2; vertex 0 gets 1 - u - v.
+        wts = np.concatenate([1.0 - uv.sum(axis=1, keepdims=True), uv], axis=1)
+        col = np.einsum("rvc,rv->rc", face_col[res["primitive_ids"].numpy()[hi]], wts)
+        nvalid = np.maximum(ok.sum(axis=-1), 1)
+        nhit = np.bincount(pix, minlength=n)
+        pixel_valid = ok.any(axis=-1)
+        coverage[a:a + n] = np.where(pixel_valid, nhit / nvalid, 0.0)
+        for ch in range(3):
+            color[a:a + n, ch] = np.where(pixel_valid, np.bincount(pix, weights=col[:, ch], minlength=n) / nvalid, 0.0)
+        tsum = np.bincount(pix, weights=t[hi], minlength=n)
+        depth[a:a + n] = np.where(pixel_valid & (nhit > 0), tsum / np.maximum(nhit, 1), 0.0)
+    return Frame(color=color.reshape(h, w, 3), coverage=coverage.reshape(h, w), depth=depth.reshape(h, w))
+
+
+RAY_CHUNK = 1 << 20  # rays cast and reduced per chunk by raycast_render
 
 
 # Cube faces in the order of ffmpeg's c6x1 layout (right, left, up, down, front, back), each as the
