@@ -158,7 +158,7 @@ def _sphere_settings(quick: bool):
         return [("bstep", "depth", 8, 1), ("pstep", "depth", 8, 1), ("gpstep", "depth", 8, 1),
                 ("pstep", "depth", 8, 2)]
     return ([(s, h, 8, 1) for s in steps for h in ("depth", "front-to-back")]
-            + [("pstep", "depth", 8, 2), ("pstep", "depth", 8, 3)])
+            + [("pstep", "depth", 8, 2), ("gpstep", "depth", 8, 2), ("pstep", "depth", 8, 3)])
 
 
 def _cube_settings(quick: bool):
@@ -252,10 +252,9 @@ def raster_methods(ctx, cfg) -> list[dict]:
         gt = raycast_blocks(sc, wl, GT_GRID, ys, xs)
         methods = Methods(ctx, wl, sc, cfg.quick)
         rows = []
-        # every method but the heavy ones (ray casts at 4 and 16 spp, 3x3 supersampling: seconds a frame)
-        # is timed round-robin, one run of each per round (time_round_robin): a slow phase of the shared
-        # VM hits all of them alike. The heavy ones are timed alone (nine rounds of them took the full
-        # run past its 15 minutes)
+        # every method but the 16 spp ray cast (seconds a frame) is timed round-robin, one run of each
+        # per round (time_round_robin): a slow phase of the shared VM hits all of them alike. The heavy
+        # one is timed alone (rounds of it would take the full run past its 15 minutes)
         listed = _all_methods(cfg.quick)
         last: dict = {}
         fns, warm = {}, {}
@@ -266,8 +265,7 @@ def raster_methods(ctx, cfg) -> list[dict]:
             fns[label] = run
             # the ray caster has nothing to compile or warm: its first (1 spp) run warms the process
             warm[label] = 0 if family == "raycast" and args[0] > 1 else cfg.warmup
-        heavy = {label for family, label, args in listed
-                 if (family == "raycast" and args[0] >= 2) or (family == "sphere" and args[3] >= 3)}
+        heavy = {label for family, label, args in listed if family == "raycast" and args[0] >= 4}
         rounds = cfg.repeat if cfg.quick else max(cfg.repeat, cfg.raster_rounds)
         timings = time_round_robin({k: f for k, f in fns.items() if k not in heavy}, repeat=rounds,
                                    warmup={k: w for k, w in warm.items() if k not in heavy})
@@ -296,8 +294,8 @@ def raster_methods(ctx, cfg) -> list[dict]:
             "title": f"Rasterization methods — {wl.name} map, {sc.n_triangles} triangles",
             "intro": f"ms/frame (with readback to numpy) at {w}x{h}, timed round-robin: after the warm-up runs "
                      f"each of {rounds} rounds runs every method once, so that the shared machine's slow "
-                     "phases hit all methods alike (the 4 and 16 spp ray casts and 3x3 supersampling, seconds a "
-                     f"frame, are timed on their own, {cfg.repeat} runs). Accuracy of the same {w}x{h} frames on "
+                     "phases hit all methods alike (the 16 spp ray cast, seconds a frame, is timed on its own, "
+                     f"{cfg.repeat} runs). Accuracy of the same {w}x{h} frames on "
                      f"{ys.shape[0]} random {BLOCK_PX}x{BLOCK_PX} blocks ({int(valid_b.sum())} valid pixels, the "
                      f"same blocks for every method) against ray casting at {GT_GRID}x{GT_GRID} samples per "
                      "pixel (for the baked map the sub-pixel directions are bilinear in the map); measuring at "

@@ -19,9 +19,10 @@ class BenchConfig:
     quick: bool = False
     repeat: int = 5
     #: rounds of the round-robin timing of the rasterization methods (full run). Nine took the full
-    #: run to 933 s and seven to 1009 s (a slower phase of the VM), past its 15 minutes; five did it in
-    #: 895 s with the heavy methods in the rounds (they are timed alone now)
-    raster_rounds: int = 5
+    #: run to 933 s and seven to 1009 s while the ray-cast baseline spent 12-19 s of page faults on a
+    #: 16 spp frame; with its chunked version (2-3 s) and the GPU box filter of supersampling, seven
+    #: rounds fit
+    raster_rounds: int = 7
     warmup: int = 1
     repo: Path = Path(".")
     plots_dir: Path = Path("docs/img/bench")
