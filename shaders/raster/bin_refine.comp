@@ -45,6 +45,15 @@ uniform int parent_x;
 #ifndef EDGE_TEST
 #define EDGE_TEST 0  // 1 at the finest level: also drop the triangles whose edges keep the cone out
 #endif
+// HARD_EDGES 1: the edge test takes the ramp margin only for the ramped edges (vs_cone_edges_overlap_hard);
+// ALL_HARD 1: every edge is hard (bstep)
+#ifndef HARD_EDGES
+#define HARD_EDGES 1
+#endif
+#ifndef ALL_HARD
+#define ALL_HARD 0
+#endif
+uniform float margin_px;  // the ramp margin the child cones hold, in pixels (binning.MARGIN_*)
 
 void main() {
     // one invocation per parent: each entry of the parent's list is read once for all its children
@@ -55,6 +64,9 @@ void main() {
     int px = pi % parent_x, py = pi / parent_x;
     vec4 t0[NC], t1[NC];
     int off[NC], cnt[NC], cf[NC];
+#if EDGE_TEST && HARD_EDGES
+    float lim_hard[NC];
+#endif
     for (int c = 0; c < NC; ++c) {
         int tx = px * FACTOR + c % FACTOR, ty = py * FACTOR + c / FACTOR;
         bool in_grid = tx < child_x && ty * child_x + tx < n_child;
@@ -63,6 +75,9 @@ void main() {
         t1[c] = in_grid ? cones[2 * cf[c] + 1] : vec4(0.0);
         off[c] = in_grid ? child[cf[c]].x : 0;
         cnt[c] = 0;
+#if EDGE_TEST && HARD_EDGES
+        lim_hard[c] = vs_hard_edge_limit(t0[c], t1[c], margin_px);
+#endif
     }
     ivec2 pr = parent[pi];
     for (int k = pr.x; k < pr.x + pr.y; ++k) {
@@ -72,12 +87,24 @@ void main() {
         bool tri = pb.w >= 0.0;  // a triangle: its edges are tested too
         int b = p * PRIM_NQ;
         vec3 n1 = PRIM(b + 1).xyz, n2 = PRIM(b + 2).xyz, n3 = PRIM(b + 3).xyz;
+#if HARD_EDGES
+#if ALL_HARD
+        int ramped = 0;
+#else
+        int sb5 = int(PRIM(b + 5).x);  // bits 0-2 ramped edges, 3-5 far folds (ramped too)
+        int ramped = (sb5 | (sb5 >> 3)) & 7;
+#endif
+#endif
 #endif
         float bb = vs_bin_angle(pb), cb = cos(bb), sb = sin(bb);
         for (int c = 0; c < NC; ++c) {
             bool keep = vs_cone_cap_overlap_cs(t0[c], t1[c], pb.xyz, bb, cb, sb);
 #if EDGE_TEST
+#if HARD_EDGES
+            keep = keep && (!tri || vs_cone_edges_overlap_hard(t0[c], t1[c], lim_hard[c], n1, n2, n3, ramped));
+#else
             keep = keep && (!tri || vs_cone_edges_overlap(t0[c], t1[c], n1, n2, n3));
+#endif
 #endif
             if (keep) clist[off[c] + cnt[c]++] = p;
         }

@@ -30,3 +30,21 @@ bool vs_cone_edges_overlap(vec4 t0, vec4 t1, vec3 n1, vec3 n2, vec3 n3) {
     float lim = -t1.y - 1e-6;
     return dot(t0.xyz, n1) >= lim && dot(t0.xyz, n2) >= lim && dot(t0.xyz, n3) >= lim;
 }
+
+// The same test with the ramp margin only where an edge is ramped (bit k of `ramped`): a hard edge
+// (a mesh's internal edge under pstep and gpstep, every edge under bstep) masks every pixel with
+// G . n < 0, so there the cone counts without its ramp margin: -sin g0 (`lim_hard`, vs_hard_edge_limit).
+// On the benchmark's mirror-dome frame the margin-wide cones kept about three times the pairs that
+// had a non-zero mask.
+float vs_hard_edge_limit(vec4 t0, vec4 t1, float margin_px) {
+    float g0 = clamp(t0.w - margin_px * t1.z, 0.0, 1.5707963);  // the pixels' cone: g less the margin
+    return -sin(g0) - 1e-6;
+}
+
+bool vs_cone_edges_overlap_hard(vec4 t0, vec4 t1, float lim_hard, vec3 n1, vec3 n2, vec3 n3, int ramped) {
+    if (t0.w >= 1.5) return true;
+    float lim = -t1.y - 1e-6;
+    return dot(t0.xyz, n1) >= ((ramped & 1) != 0 ? lim : lim_hard)
+        && dot(t0.xyz, n2) >= ((ramped & 2) != 0 ? lim : lim_hard)
+        && dot(t0.xyz, n3) >= ((ramped & 4) != 0 ? lim : lim_hard);
+}

@@ -394,56 +394,66 @@ def test_a_non_finite_map_direction_is_an_invalid_pixel(gl_ctx, demo, small_map)
     assert res.coverage[bad] == 0 and res.prim_id[bad] == -1
 
 
-@pytest.mark.parametrize("hsr", ["depth", "front-to-back"])
-def test_edge_binning_and_chunked_passes_change_no_pixel(gl_ctx, demo, small_map, monkeypatch, hsr):
-    """The finest level's edge test only drops (tile, triangle) pairs that cannot touch a pixel, and
-    carrying the state between raster passes of CHUNK primitives is exact: the frame does not change
-    with either (CHUNK 4: up to dozens of passes per tile, 16, and 32 the default)."""
+@pytest.mark.parametrize("hsr, step", [("depth", "bstep"), ("depth", "pstep"), ("depth", "gpstep"),
+                                       ("front-to-back", "pstep")])
+def test_edge_binning_and_chunked_passes_change_no_pixel(gl_ctx, demo, small_map, monkeypatch, hsr, step):
+    """The finest level's edge test (with the ramp margin on every edge, and on the ramped edges only)
+    only drops (tile, triangle) pairs that cannot touch a pixel, and carrying the state between raster
+    passes of CHUNK primitives is exact: the frame does not change with either (CHUNK 4: up to dozens
+    of passes per tile, 16, and 32 the default)."""
     import toolkit.raster.gl_raster as glr
 
     d, v = small_map
     frames, pairs = {}, {}
     with Rasterizer(gl_ctx, d, v, tile=8, coarse=2) as r:
-        for edge, chunk in ((False, 16), (True, 16), (True, 4), (True, 32)):
+        for edge, hard, chunk in ((False, False, 16), (True, False, 16), (True, True, 16), (True, True, 4),
+                                  (True, True, 32)):
             monkeypatch.setattr(glr, "EDGE_TEST", edge)
+            monkeypatch.setattr(glr, "HARD_EDGES", hard)
             monkeypatch.setattr(glr, "CHUNK", chunk)
-            f = r.render(demo, EYE, "pstep", hsr)
-            frames[edge, chunk] = (f.coverage.copy(), f.color.copy(), f.depth.copy(), f.prim_id.copy())
+            f = r.render(demo, EYE, step, hsr)
+            frames[edge, hard, chunk] = (f.coverage.copy(), f.color.copy(), f.depth.copy(), f.prim_id.copy())
             rec = np.frombuffer(r._bufs[f"rec{len(r.levels) - 1}"].read(), np.int32).reshape(-1, 2)[:r.n_tiles]
-            pairs[edge, chunk] = int(rec[:, 1].sum())
+            pairs[edge, hard, chunk] = int(rec[:, 1].sum())
             if chunk == 4:
                 assert rec[:, 1].max() > 8 * chunk  # many passes for some tiles
-    assert pairs[True, 16] < 0.95 * pairs[False, 16]
-    for key in ((True, 16), (True, 4), (True, 32)):
-        for a, b in zip(frames[False, 16], frames[key]):
+    assert pairs[True, False, 16] < 0.95 * pairs[False, False, 16]
+    assert pairs[True, True, 16] < 0.95 * pairs[True, False, 16]  # the hard edges' cones drop more
+    for key in ((True, False, 16), (True, True, 16), (True, True, 4), (True, True, 32)):
+        for a, b in zip(frames[False, False, 16], frames[key]):
             np.testing.assert_array_equal(a, b)
 
 
-def test_edge_binning_is_conservative_and_matches_its_twin(demo, small_map):
+@pytest.mark.parametrize("step", ["bstep", "pstep", "gpstep"])
+def test_edge_binning_is_conservative_and_matches_its_twin(demo, small_map, step):
     """Every (tile, triangle) pair with a non-zero mask in the tile passes the edge test (numpy twin of
-    the finest binning level's test), and the test drops pairs the cap test keeps."""
-    from toolkit.raster.binning import cone_edge_overlap
+    the finest binning level's test: the ramp margin on every edge, and on the ramped edges only), and
+    the test drops pairs the cap test keeps, the ramped-edges-only test more."""
+    from toolkit.raster.binning import MARGIN_MITER_PX, cone_edge_overlap
     from toolkit.raster.fragments import evaluate
     from toolkit.raster.primitives import TRI
 
     d, v = small_map
     dgx, dgy = map_derivatives(d, v)
-    cones = tile_cones(d, v, 8, dgx, dgy).reshape(-1, 2, 4)
+    cones = tile_cones(d, v, 8, dgx, dgy, margin_px=MARGIN_MITER_PX).reshape(-1, 2, 4)  # as the GL path
     prims = rasterize_reference(demo, d, v, EYE, hsr="sum").prims
     px_ang = np.sqrt(np.maximum((dgx ** 2).sum(-1), (dgy ** 2).sum(-1)))
     pi, pv = candidate_pairs(prims, d[v], px_ang.max() * 4.5)
     pix = np.flatnonzero(v.ravel())[pv]
     fr = evaluate(prims, pi, d.reshape(-1, 3)[pix], dgx.reshape(-1, 3)[pix], dgy.reshape(-1, 3)[pix],
-                  delta_texture(d, v).ravel()[pix], materials=demo.materials)
+                  delta_texture(d, v, kind="grad").ravel()[pix], step=step, materials=demo.materials)
     hit = (fr["mask"] > 0) & (prims.kind[pi] == TRI)
+    assert hit.sum() > 1000
     row, col = np.divmod(pix[hit], v.shape[1])
     tiles = (row // 8) * (-(-v.shape[1] // 8)) + col // 8
     edge = cone_edge_overlap(cones, prims.n)
-    assert edge[tiles, pi[hit]].all()
+    hard = cone_edge_overlap(cones, prims.n, prims.soft, MARGIN_MITER_PX, all_hard=step == "bstep")
+    assert edge[tiles, pi[hit]].all() and hard[tiles, pi[hit]].all()
+    assert not (hard & ~edge).any()
     cap = cone_cap_overlap(cones, prims.cap[:, :3], prim_bins(prims, px_ang.max()))
     tri = prims.kind == TRI
-    kept = (cap & edge)[:, tri].sum()
-    assert kept < 0.95 * cap[:, tri].sum()
+    kept, kept_hard = (cap & edge)[:, tri].sum(), (cap & hard)[:, tri].sum()
+    assert kept < 0.95 * cap[:, tri].sum() and kept_hard < 0.95 * kept
 
 
 @pytest.mark.parametrize("chunk", [16, 32])

@@ -196,14 +196,27 @@ def _lower_bounds(axes, cg, sg, ax, cb, sb) -> np.ndarray:
     return lo - 1e-5 - 1e-6 * (1.0 + D)
 
 
-def cone_edge_overlap(cones: np.ndarray, normals: np.ndarray) -> np.ndarray:
-    """Can a triangle's region meet a tile's cone, by its edges? numpy twin of ``vs_cone_edges_overlap``.
+def cone_edge_overlap(cones: np.ndarray, normals: np.ndarray, soft: np.ndarray | None = None,
+                      margin_px: float = MARGIN_PX, all_hard: bool = False) -> np.ndarray:
+    """Can a triangle's region meet a tile's cone, by its edges? numpy twin of ``vs_cone_edges_overlap``
+    (``soft`` None) and ``vs_cone_edges_overlap_hard``.
 
     False where the whole cone lies outside one edge's half-space ``G . n >= 0``: ``n . axis < -sin g``
     (``g`` the cone's half-angle, ramp margin included, so no pixel of the tile gets a non-zero mask);
     always True for ``g >= 1.5`` rad (the bound needs ``g < pi / 2``). ``cones (T, 2, 4)`` from
     :func:`tile_cones`, ``normals (P, 3, 3)`` unit edge normals -> ``(T, P)`` bool.
+
+    With ``soft (P,)`` (:class:`~toolkit.raster.primitives.Primitives` bits: ``k`` ramped edge, ``k + 3``
+    far fold, ramped too) only the ramped edges take the margin: a hard edge (every edge with
+    ``all_hard``, bstep) masks every pixel with ``G . n < 0``, so its limit is ``-sin g0`` with ``g0 = g -
+    margin_px * (the tile's largest pixel angle)``, the cone of the pixel centres alone.
     """
     d = np.einsum("tc,pkc->tpk", cones[:, 0, :3], normals)
     lim = -cones[:, 1, 1][:, None, None] - 1e-6
+    if soft is not None:
+        g0 = np.clip(cones[:, 0, 3] - margin_px * cones[:, 1, 2], 0.0, np.pi / 2)
+        lim_hard = -np.sin(g0)[:, None, None] - 1e-6
+        s = np.asarray(soft, dtype=np.int64)
+        ramped = (((s | (s >> 3))[:, None] >> np.arange(3)) & 1).astype(bool) & (not all_hard)
+        lim = np.where(ramped[None], lim, lim_hard)
     return (d >= lim).all(axis=-1) | (cones[:, 0, 3] >= 1.5)[:, None]

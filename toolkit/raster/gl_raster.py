@@ -77,6 +77,9 @@ CHUNK_ATTRS = 16
 CHUNK_SIZES = (4, 8, 12, 16, 24)
 EDGE_TEST = True
 EDGE_LEVELS = 1
+#: the finest level's edge test takes the ramp margin only for the ramped edges (binning.glsl,
+#: vs_cone_edges_overlap_hard): a hard edge masks every pixel behind it
+HARD_EDGES = True
 BIN_GROUP = 8  # bin_refine.comp's workgroup size
 RASTER_TEXFETCH = True
 SERIAL_CONE_PX = 128  # tile cones up to this size: one invocation per tile (2 x 128^2 iterations < the limit)
@@ -562,7 +565,10 @@ class Rasterizer:
             edge = int(k >= len(chain) - EDGE_LEVELS and EDGE_TEST)
             binp = self._program("raster/bin_refine.comp", {"TEXFETCH": int(bin_tex),
                                                              "FACTOR": self.coarse, "EDGE_TEST": edge,
-                                                             "BIN_GROUP": BIN_GROUP})
+                                                             "BIN_GROUP": BIN_GROUP,
+                                                             "HARD_EDGES": int(HARD_EDGES),
+                                                             "ALL_HARD": int(step == "bstep")})
+            _set(binp, "margin_px", float(MARGIN_MITER_PX if miter else MARGIN_PX))
             child[("buf", bool(miter))].bind_to_storage_buffer(3)
             list_bufs[k - 1].bind_to_storage_buffer(5)
             if bin_tex:
