@@ -54,6 +54,14 @@ uniform int parent_x;
 #define ALL_HARD 0
 #endif
 uniform float margin_px;  // the ramp margin the child cones hold, in pixels (binning.MARGIN_*)
+// CORNERS 1 (with HARD_EDGES): a hard edge also tests the child's corner bound (tile_corners.comp):
+// max_k c_k . n + eps >= 0, tighter than the cone for a tile's square footprint
+#ifndef CORNERS
+#define CORNERS 0
+#endif
+#if CORNERS
+layout(std430, binding = 16) readonly buffer Corners { vec4 corners[]; };  // child tiles, 4 vec4 each
+#endif
 
 void main() {
     // one invocation per parent: each entry of the parent's list is read once for all its children
@@ -67,6 +75,10 @@ void main() {
 #if EDGE_TEST && HARD_EDGES
     float lim_hard[NC];
 #endif
+#if EDGE_TEST && HARD_EDGES && CORNERS
+    vec3 k00[NC], k10[NC], k01[NC], k11[NC];
+    float keps[NC];
+#endif
     for (int c = 0; c < NC; ++c) {
         int tx = px * FACTOR + c % FACTOR, ty = py * FACTOR + c / FACTOR;
         bool in_grid = tx < child_x && ty * child_x + tx < n_child;
@@ -77,6 +89,14 @@ void main() {
         cnt[c] = 0;
 #if EDGE_TEST && HARD_EDGES
         lim_hard[c] = vs_hard_edge_limit(t0[c], t1[c], margin_px);
+#endif
+#if EDGE_TEST && HARD_EDGES && CORNERS
+        vec4 a = in_grid ? corners[4 * cf[c]] : vec4(0.0, 0.0, 0.0, 8.0);
+        k00[c] = a.xyz;
+        keps[c] = -1e-6 - a.w;
+        k10[c] = in_grid ? corners[4 * cf[c] + 1].xyz : vec3(0.0);
+        k01[c] = in_grid ? corners[4 * cf[c] + 2].xyz : vec3(0.0);
+        k11[c] = in_grid ? corners[4 * cf[c] + 3].xyz : vec3(0.0);
 #endif
     }
     ivec2 pr = parent[pi];
@@ -102,6 +122,9 @@ void main() {
 #if EDGE_TEST
 #if HARD_EDGES
             keep = keep && (!tri || vs_cone_edges_overlap_hard(t0[c], t1[c], lim_hard[c], n1, n2, n3, ramped));
+#if CORNERS
+            keep = keep && (!tri || vs_corner_edges_overlap(k00[c], k10[c], k01[c], k11[c], keps[c], n1, n2, n3, ramped));
+#endif
 #else
             keep = keep && (!tri || vs_cone_edges_overlap(t0[c], t1[c], n1, n2, n3));
 #endif

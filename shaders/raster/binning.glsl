@@ -48,3 +48,17 @@ bool vs_cone_edges_overlap_hard(vec4 t0, vec4 t1, float lim_hard, vec3 n1, vec3 
         && dot(t0.xyz, n2) >= ((ramped & 2) != 0 ? lim : lim_hard)
         && dot(t0.xyz, n3) >= ((ramped & 4) != 0 ? lim : lim_hard);
 }
+
+// The hard edges against a tile's corner bound (tile_corners.comp): the tile may reach the half-space
+// G . n >= 0 only if max_k c_k . n + eps >= 0 (`lim` = -1e-6 - eps); ramped edges always pass here
+// (the cone test takes them, with the ramp margin). numpy twin: binning.corner_edge_overlap.
+bool vs_corner_edge(vec3 c00, vec3 c10, vec3 c01, vec3 c11, float lim, vec3 n) {
+    return max(max(dot(c00, n), dot(c10, n)), max(dot(c01, n), dot(c11, n))) >= lim;
+}
+
+bool vs_corner_edges_overlap(vec3 c00, vec3 c10, vec3 c01, vec3 c11, float lim, vec3 n1, vec3 n2, vec3 n3,
+                             int ramped) {
+    return ((ramped & 1) != 0 || vs_corner_edge(c00, c10, c01, c11, lim, n1))
+        && ((ramped & 2) != 0 || vs_corner_edge(c00, c10, c01, c11, lim, n2))
+        && ((ramped & 4) != 0 || vs_corner_edge(c00, c10, c01, c11, lim, n3));
+}

@@ -406,21 +406,25 @@ def test_edge_binning_and_chunked_passes_change_no_pixel(gl_ctx, demo, small_map
     d, v = small_map
     frames, pairs = {}, {}
     with Rasterizer(gl_ctx, d, v, tile=8, coarse=2) as r:
-        for edge, hard, chunk in ((False, False, 16), (True, False, 16), (True, True, 16), (True, True, 4),
-                                  (True, True, 32)):
+        for edge, hard, corner, chunk in ((False, False, False, 16), (True, False, False, 16),
+                                          (True, True, False, 16), (True, True, True, 16), (True, True, True, 4),
+                                          (True, True, True, 32)):
             monkeypatch.setattr(glr, "EDGE_TEST", edge)
             monkeypatch.setattr(glr, "HARD_EDGES", hard)
+            monkeypatch.setattr(glr, "CORNER_TEST", corner)
             monkeypatch.setattr(glr, "CHUNK", chunk)
             f = r.render(demo, EYE, step, hsr)
-            frames[edge, hard, chunk] = (f.coverage.copy(), f.color.copy(), f.depth.copy(), f.prim_id.copy())
+            key = (edge, hard, corner, chunk)
+            frames[key] = (f.coverage.copy(), f.color.copy(), f.depth.copy(), f.prim_id.copy())
             rec = np.frombuffer(r._bufs[f"rec{len(r.levels) - 1}"].read(), np.int32).reshape(-1, 2)[:r.n_tiles]
-            pairs[edge, hard, chunk] = int(rec[:, 1].sum())
+            pairs[key] = int(rec[:, 1].sum())
             if chunk == 4:
                 assert rec[:, 1].max() > 8 * chunk  # many passes for some tiles
-    assert pairs[True, False, 16] < 0.95 * pairs[False, False, 16]
-    assert pairs[True, True, 16] < 0.95 * pairs[True, False, 16]  # the hard edges' cones drop more
-    for key in ((True, False, 16), (True, True, 16), (True, True, 4), (True, True, 32)):
-        for a, b in zip(frames[False, False, 16], frames[key]):
+    assert pairs[True, False, False, 16] < 0.95 * pairs[False, False, False, 16]
+    assert pairs[True, True, False, 16] < 0.95 * pairs[True, False, False, 16]  # the hard edges' cones drop more
+    assert pairs[True, True, True, 16] < 0.95 * pairs[True, True, False, 16]  # and their corner bounds more
+    for key in list(frames)[1:]:
+        for a, b in zip(frames[False, False, False, 16], frames[key]):
             np.testing.assert_array_equal(a, b)
 
 
@@ -429,7 +433,7 @@ def test_edge_binning_is_conservative_and_matches_its_twin(demo, small_map, step
     """Every (tile, triangle) pair with a non-zero mask in the tile passes the edge test (numpy twin of
     the finest binning level's test: the ramp margin on every edge, and on the ramped edges only), and
     the test drops pairs the cap test keeps, the ramped-edges-only test more."""
-    from toolkit.raster.binning import MARGIN_MITER_PX, cone_edge_overlap
+    from toolkit.raster.binning import MARGIN_MITER_PX, cone_edge_overlap, corner_edge_overlap, tile_corners
     from toolkit.raster.fragments import evaluate
     from toolkit.raster.primitives import TRI
 
@@ -450,10 +454,45 @@ def test_edge_binning_is_conservative_and_matches_its_twin(demo, small_map, step
     hard = cone_edge_overlap(cones, prims.n, prims.soft, MARGIN_MITER_PX, all_hard=step == "bstep")
     assert edge[tiles, pi[hit]].all() and hard[tiles, pi[hit]].all()
     assert not (hard & ~edge).any()
+    corner = corner_edge_overlap(tile_corners(d, v, 8), prims.n, prims.soft, all_hard=step == "bstep")
+    assert corner[tiles, pi[hit]].all()
     cap = cone_cap_overlap(cones, prims.cap[:, :3], prim_bins(prims, px_ang.max()))
     tri = prims.kind == TRI
     kept, kept_hard = (cap & edge)[:, tri].sum(), (cap & hard)[:, tri].sum()
-    assert kept < 0.95 * cap[:, tri].sum() and kept_hard < 0.95 * kept
+    kept_corner = (cap & hard & corner)[:, tri].sum()
+    assert kept < 0.95 * cap[:, tri].sum() and kept_hard < 0.95 * kept and kept_corner < 0.95 * kept_hard
+
+
+def test_tile_corner_bounds_hold_and_match_the_gpu(gl_ctx, rng):
+    """The corner bound of every tile holds for random unit n (G . n <= max_k c_k . n + eps over the
+    tile's valid pixels), on an analytic map and on a baked, irregular one (a smooth warp of it plus
+    noise), tiles cut by the map's edges included; the GPU's corners (tile_corners.comp) equal the
+    numpy twin's to float32."""
+    from toolkit.raster.binning import tile_corners
+
+    d0, v0 = rh.MapMaker(rh.fisheye_dirs, (60, 44), fov_deg=200.0).map()
+    ys, xs = np.mgrid[0:44, 0:60]
+    warp = d0 + 0.05 * np.stack([np.sin(xs / 7.0), np.cos(ys / 5.0), np.sin((xs + ys) / 9.0)], -1)
+    warp += 2e-3 * rng.normal(size=warp.shape)
+    warp /= np.linalg.norm(warp, axis=-1, keepdims=True)
+    n = rng.normal(size=(200, 3))
+    n /= np.linalg.norm(n, axis=1, keepdims=True)
+    for d, v in ((d0, v0), (warp, v0)):
+        c = tile_corners(d, v, 8)
+        tx = -(-v.shape[1] // 8)
+        bounded = 0
+        for t in range(len(c)):
+            y0, x0 = (t // tx) * 8, (t % tx) * 8
+            g, vv = d[y0:y0 + 8, x0:x0 + 8][v[y0:y0 + 8, x0:x0 + 8]], c[t]
+            if len(g) == 0 or vv[0, 3] >= 8.0:
+                continue
+            bounded += 1
+            assert ((g @ n.T).max(axis=0) <= (vv[:, :3] @ n.T).max(axis=0) + vv[0, 3]).all()
+        assert bounded > 20
+        with Rasterizer(gl_ctx, d, v, tile=8) as r:
+            gc = np.frombuffer(r.corner_buf.read(), np.float32).reshape(-1, 4, 4)
+        np.testing.assert_allclose(gc[:, :, :3], c[:, :, :3], atol=1e-6)
+        np.testing.assert_allclose(gc[:, 0, 3], c[:, 0, 3], atol=1e-5)
 
 
 @pytest.mark.parametrize("chunk", [16, 32])

@@ -196,6 +196,49 @@ def _lower_bounds(axes, cg, sg, ax, cb, sb) -> np.ndarray:
     return lo - 1e-5 - 1e-6 * (1.0 + D)
 
 
+def tile_corners(dirs: np.ndarray, valid: np.ndarray, tile: int) -> np.ndarray:
+    """The corner bound of every ``tile x tile`` tile (numpy twin of ``tile_corners.comp``).
+
+    Per tile of ``w x h`` pixels: the directions ``c00, c10, c01, c11`` of its corner pixels and ``eps``,
+    the largest ``|G - B|`` over its valid pixels with ``B`` the bilinear mix of the corners at the
+    pixel's place (``u = i / (w - 1)``, ``v = j / (h - 1)``), plus 2e-6. For every unit ``n``:
+    ``G . n <= max_k c_k . n + eps`` (``B . n`` is a convex combination of the ``c_k . n``). ``eps = 8``
+    (no bound) where a corner pixel is invalid. Returns ``(T, 4, 4)``: ``(c00, eps), (c10, 0), (c01, 0),
+    (c11, 0)``, tiles row by row.
+    """
+    H, W = valid.shape
+    d = np.where(valid[..., None], np.asarray(dirs, dtype=np.float64), 0.0)
+    ty, tx = -(-H // tile), -(-W // tile)
+    out = np.zeros((ty * tx, 4, 4))
+    for t in range(ty * tx):
+        y0, x0 = (t // tx) * tile, (t % tx) * tile
+        h, w = min(tile, H - y0), min(tile, W - x0)
+        g, v = d[y0:y0 + h, x0:x0 + w], valid[y0:y0 + h, x0:x0 + w]
+        c = np.stack([g[0, 0], g[0, -1], g[-1, 0], g[-1, -1]])
+        out[t, :, :3] = c
+        if not (v[0, 0] and v[0, -1] and v[-1, 0] and v[-1, -1]):
+            out[t, 0, 3] = 8.0
+            continue
+        u = (np.arange(w) / (w - 1) if w > 1 else np.zeros(1))[None, :, None]
+        vv = (np.arange(h) / (h - 1) if h > 1 else np.zeros(1))[:, None, None]
+        b = (1 - vv) * ((1 - u) * c[0] + u * c[1]) + vv * ((1 - u) * c[2] + u * c[3])
+        out[t, 0, 3] = float(np.linalg.norm(g - b, axis=-1)[v].max()) + 2e-6
+    return out
+
+
+def corner_edge_overlap(corners: np.ndarray, normals: np.ndarray, soft: np.ndarray,
+                        all_hard: bool = False) -> np.ndarray:
+    """Can a tile reach every hard edge's half-space ``G . n >= 0``, by its corner bound? numpy twin of
+    ``vs_corner_edges_overlap``: ``max_k c_k . n + eps >= -1e-6`` for each hard edge (ramped ones pass;
+    ``soft`` as in :func:`cone_edge_overlap`). ``corners (T, 4, 4)`` from :func:`tile_corners` ->
+    ``(T, P)`` bool."""
+    d = np.einsum("tkc,pec->tpek", corners[:, :, :3], normals).max(axis=-1)
+    s = np.asarray(soft, dtype=np.int64)
+    ramped = (((s | (s >> 3))[:, None] >> np.arange(3)) & 1).astype(bool) & (not all_hard)
+    ok = d + corners[:, 0, 3][:, None, None] >= -1e-6
+    return (ok | ramped[None]).all(axis=-1)
+
+
 def cone_edge_overlap(cones: np.ndarray, normals: np.ndarray, soft: np.ndarray | None = None,
                       margin_px: float = MARGIN_PX, all_hard: bool = False) -> np.ndarray:
     """Can a triangle's region meet a tile's cone, by its edges? numpy twin of ``vs_cone_edges_overlap``

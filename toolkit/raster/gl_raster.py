@@ -80,6 +80,8 @@ EDGE_LEVELS = 1
 #: the finest level's edge test takes the ramp margin only for the ramped edges (binning.glsl,
 #: vs_cone_edges_overlap_hard): a hard edge masks every pixel behind it
 HARD_EDGES = True
+#: ... and bounds them by the tile's corners (tile_corners.comp) besides its cone
+CORNER_TEST = True
 BIN_GROUP = 8  # bin_refine.comp's workgroup size
 RASTER_TEXFETCH = True
 SERIAL_CONE_PX = 128  # tile cones up to this size: one invocation per tile (2 x 128^2 iterations < the limit)
@@ -278,6 +280,7 @@ class Rasterizer:
         # above (llvmpipe's 65535-iteration limit and its costly barriers on many small workgroups)
         self._cones = load_shader(ctx, "raster/tile_cones.comp", {"SERIAL": 0})
         self._cones_serial = load_shader(ctx, "raster/tile_cones.comp", {"SERIAL": 1})
+        self._corners = load_shader(ctx, "raster/tile_corners.comp", {})
         self.map_buf = ctx.buffer(reserve=self.H * self.W * 16)
         self.deriv_buf = ctx.buffer(reserve=self.H * self.W * 32)
         # (G, delta; -1 invalid), tile-major (map_prep.comp): read by gpstep and bstep; the pixels of the
@@ -301,6 +304,8 @@ class Rasterizer:
             px *= coarse
         self.tiles_y, self.tiles_x = self.levels[0]["ny"], self.levels[0]["nx"]
         self.n_tiles = self.levels[0]["n"]
+        # the finest tiles' corner bounds (tile_corners.comp) for the hard edges' test
+        self.corner_buf = ctx.buffer(reserve=self.n_tiles * 64)
         for k in range(len(self.levels) - 1):  # parent (coarser level) of every tile
             lv, up = self.levels[k], self.levels[k + 1]
             ty, tx = np.divmod(np.arange(lv["n"]), lv["nx"])
@@ -377,6 +382,11 @@ class Rasterizer:
             _set(cones, "tile", lv["px"])
             _set(cones, "ntiles", (lv["nx"], lv["ny"]))
             cones.run(-(-lv["n"] // 64) if serial else lv["n"])
+        self.corner_buf.bind_to_storage_buffer(2)
+        _set(self._corners, "size", (self.W, self.H))
+        _set(self._corners, "tile", self.tile)
+        _set(self._corners, "ntiles", (self.tiles_x, self.tiles_y))
+        self._corners.run(-(-self.n_tiles // 64))
         ctx.memory_barrier()
         for lv in self.levels:  # CPU copies are stale now
             lv.pop(("cones", True), None)
@@ -567,7 +577,9 @@ class Rasterizer:
                                                              "FACTOR": self.coarse, "EDGE_TEST": edge,
                                                              "BIN_GROUP": BIN_GROUP,
                                                              "HARD_EDGES": int(HARD_EDGES),
-                                                             "ALL_HARD": int(step == "bstep")})
+                                                             "ALL_HARD": int(step == "bstep"),
+                                                             "CORNERS": int(CORNER_TEST and edge
+                                                                            and k == len(chain) - 1)})
             _set(binp, "margin_px", float(MARGIN_MITER_PX if miter else MARGIN_PX))
             child[("buf", bool(miter))].bind_to_storage_buffer(3)
             list_bufs[k - 1].bind_to_storage_buffer(5)
@@ -576,6 +588,7 @@ class Rasterizer:
             rec_bufs[k - 1].bind_to_storage_buffer(6)
             list_bufs[k].bind_to_storage_buffer(12)
             rec_bufs[k].bind_to_storage_buffer(13)
+            self.corner_buf.bind_to_storage_buffer(16)
             _set(binp, "n_child", child["n"])
             _set(binp, "n_parent", parent["n"])
             _set(binp, "child_x", child["nx"])
@@ -673,13 +686,14 @@ class Rasterizer:
         return res
 
     def release(self) -> None:
-        for b in [self.map_buf, self.deriv_buf, self.pixg_buf, self.out_buf, self.nrm_buf,
+        for b in [self.map_buf, self.deriv_buf, self.pixg_buf, self.out_buf, self.nrm_buf, self.corner_buf,
                   *([self.res_buf] if self.res_buf is not None else []),
                   *[lv[("buf", m)] for lv in self.levels for m in (True, False)], *self._bufs.values()]:
             b.release()
         self._prep.release()
         self._cones.release()
         self._cones_serial.release()
+        self._corners.release()
         for p in self._programs.values():
             p.release()
         self._bufs.clear()
