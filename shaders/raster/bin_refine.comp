@@ -60,7 +60,7 @@ uniform float margin_px;  // the ramp margin the child cones hold, in pixels (bi
 #define CORNERS 0
 #endif
 #if CORNERS
-layout(std430, binding = 16) readonly buffer Corners { vec4 corners[]; };  // child tiles, 4 vec4 each
+layout(std430, binding = 16) readonly buffer Corners { vec4 corners[]; };  // child tiles, 8 vec4 each
 #endif
 
 void main() {
@@ -78,6 +78,7 @@ void main() {
 #if EDGE_TEST && HARD_EDGES && CORNERS
     vec3 k00[NC], k10[NC], k01[NC], k11[NC];
     float keps[NC];
+    vec4 kpl[NC * 4];  // the children's edge planes (m, L)
 #endif
     for (int c = 0; c < NC; ++c) {
         int tx = px * FACTOR + c % FACTOR, ty = py * FACTOR + c / FACTOR;
@@ -91,12 +92,13 @@ void main() {
         lim_hard[c] = vs_hard_edge_limit(t0[c], t1[c], margin_px);
 #endif
 #if EDGE_TEST && HARD_EDGES && CORNERS
-        vec4 a = in_grid ? corners[4 * cf[c]] : vec4(0.0, 0.0, 0.0, 8.0);
+        vec4 a = in_grid ? corners[8 * cf[c]] : vec4(0.0, 0.0, 0.0, 8.0);
         k00[c] = a.xyz;
         keps[c] = -1e-6 - a.w;
-        k10[c] = in_grid ? corners[4 * cf[c] + 1].xyz : vec3(0.0);
-        k01[c] = in_grid ? corners[4 * cf[c] + 2].xyz : vec3(0.0);
-        k11[c] = in_grid ? corners[4 * cf[c] + 3].xyz : vec3(0.0);
+        k10[c] = in_grid ? corners[8 * cf[c] + 1].xyz : vec3(0.0);
+        k01[c] = in_grid ? corners[8 * cf[c] + 2].xyz : vec3(0.0);
+        k11[c] = in_grid ? corners[8 * cf[c] + 3].xyz : vec3(0.0);
+        for (int e = 0; e < 4; ++e) kpl[c * 4 + e] = in_grid ? corners[8 * cf[c] + 4 + e] : vec4(0.0, 0.0, 0.0, -2.0);
 #endif
     }
     ivec2 pr = parent[pi];
@@ -114,6 +116,12 @@ void main() {
         int sb5 = int(PRIM(b + 5).x);  // bits 0-2 ramped edges, 3-5 far folds (ramped too)
         int ramped = (sb5 | (sb5 >> 3)) & 7;
 #endif
+#if CORNERS
+        // an all-hard triangle masks its own region only: the cone spanned by its vertex directions
+        // (vs_tri_vertices); a child whose edge plane has every vertex beyond its bound L is apart
+        vec3 w0, w1, w2;
+        bool sat = tri && ramped == 0 && vs_tri_vertices(n1, n2, n3, w0, w1, w2);
+#endif
 #endif
 #endif
         float bb = vs_bin_angle(pb), cb = cos(bb), sb = sin(bb);
@@ -124,6 +132,7 @@ void main() {
             keep = keep && (!tri || vs_cone_edges_overlap_hard(t0[c], t1[c], lim_hard[c], n1, n2, n3, ramped));
 #if CORNERS
             keep = keep && (!tri || vs_corner_edges_overlap(k00[c], k10[c], k01[c], k11[c], keps[c], n1, n2, n3, ramped));
+            if (keep && sat) keep = !vs_tile_plane_apart(kpl[c * 4], kpl[c * 4 + 1], kpl[c * 4 + 2], kpl[c * 4 + 3], w0, w1, w2);
 #endif
 #else
             keep = keep && (!tri || vs_cone_edges_overlap(t0[c], t1[c], n1, n2, n3));

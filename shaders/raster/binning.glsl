@@ -62,3 +62,32 @@ bool vs_corner_edges_overlap(vec3 c00, vec3 c10, vec3 c01, vec3 c11, float lim, 
         && ((ramped & 2) != 0 || vs_corner_edge(c00, c10, c01, c11, lim, n2))
         && ((ramped & 4) != 0 || vs_corner_edge(c00, c10, c01, c11, lim, n3));
 }
+
+// The vertex directions of a triangle region {G : G . n_k >= 0}: w0 = n3 x n1, w1 = n1 x n2, w2 = n2 x n3
+// (unit), each oriented to the inner side of the third edge. False (no vertices) unless each is
+// clearly inside it (dot > 1e-4): the normals then are independent and the region is the cone the
+// three span, so that every unit T in it has T . m <= max_k w_k . m wherever that maximum is negative.
+bool vs_tri_vertices(vec3 n1, vec3 n2, vec3 n3, out vec3 w0, out vec3 w1, out vec3 w2) {
+    w0 = cross(n3, n1);
+    w1 = cross(n1, n2);
+    w2 = cross(n2, n3);
+    float l0 = length(w0), l1 = length(w1), l2 = length(w2);
+    if (l0 < 1e-6 || l1 < 1e-6 || l2 < 1e-6) return false;
+    w0 /= l0; w1 /= l1; w2 /= l2;
+    float s0 = dot(w0, n2), s1 = dot(w1, n3), s2 = dot(w2, n1);
+    w0 = s0 < 0.0 ? -w0 : w0;
+    w1 = s1 < 0.0 ? -w1 : w1;
+    w2 = s2 < 0.0 ? -w2 : w2;
+    return abs(s0) > 1e-4 && abs(s1) > 1e-4 && abs(s2) > 1e-4;
+}
+
+// Is the triangle (vertex directions w_k) beyond one of a tile's edge planes (m, L): every pixel of
+// the tile has G . m >= L (tile_corners.comp), every point of the triangle T . m <= max_k w_k . m < min(L, 0)?
+bool vs_tile_plane_apart(vec4 p0, vec4 p1, vec4 p2, vec4 p3, vec3 w0, vec3 w1, vec3 w2) {
+    vec4 mu = vec4(max(max(dot(w0, p0.xyz), dot(w1, p0.xyz)), dot(w2, p0.xyz)),
+                   max(max(dot(w0, p1.xyz), dot(w1, p1.xyz)), dot(w2, p1.xyz)),
+                   max(max(dot(w0, p2.xyz), dot(w1, p2.xyz)), dot(w2, p2.xyz)),
+                   max(max(dot(w0, p3.xyz), dot(w1, p3.xyz)), dot(w2, p3.xyz)));
+    vec4 lim = min(vec4(p0.w, p1.w, p2.w, p3.w), vec4(0.0)) - 1e-5;
+    return any(lessThan(mu, lim));
+}

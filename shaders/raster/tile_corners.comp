@@ -8,7 +8,12 @@
 // float32. Then for every unit n: G . n = B . n + (G - B) . n <= max_k c_k . n + eps (B . n is a convex
 // combination of the c_k . n): a conservative bound of the tile's largest G . n, exact where the map
 // is bilinear over the tile, unlike a cone around it. eps = 8 (no bound) where a corner pixel is invalid.
-// Record: 4 vec4 a tile, (c00, eps), (c10, 0), (c01, 0), (c11, 0). One invocation per tile.
+// Then also the tile's four edge planes through the origin, m = normalize(c_a x c_b) for the corner pairs
+// (00, 10), (10, 11), (11, 01), (01, 00), oriented towards the other corners, each with L = min_k c_k . m
+// - eps: every pixel of the tile has G . m >= L (the same argument); L = -2 (no bound) for a degenerate
+// edge (a tile one pixel wide) or without a corner bound.
+// Record: 8 vec4 a tile, (c00, eps), (c10, 0), (c01, 0), (c11, 0), then (m, L) of the four edges.
+// One invocation per tile.
 layout(local_size_x = 64) in;
 layout(std430, binding = 0) readonly buffer MapBuf { vec4 map_px[]; };
 layout(std430, binding = 2) writeonly buffer Corners { vec4 corners[]; };
@@ -39,8 +44,24 @@ void main() {
             }
         }
     }
-    corners[4 * t] = vec4(c00.xyz, ok ? eps + 2e-6 : 8.0);
-    corners[4 * t + 1] = vec4(c10.xyz, 0.0);
-    corners[4 * t + 2] = vec4(c01.xyz, 0.0);
-    corners[4 * t + 3] = vec4(c11.xyz, 0.0);
+    eps = ok ? eps + 2e-6 : 8.0;
+    corners[8 * t] = vec4(c00.xyz, eps);
+    corners[8 * t + 1] = vec4(c10.xyz, 0.0);
+    corners[8 * t + 2] = vec4(c01.xyz, 0.0);
+    corners[8 * t + 3] = vec4(c11.xyz, 0.0);
+    vec3 c[4] = vec3[4](c00.xyz, c10.xyz, c11.xyz, c01.xyz);  // around the tile
+    for (int e = 0; e < 4; ++e) {
+        vec3 a = c[e], b = c[(e + 1) % 4];
+        vec3 m = cross(a, b);
+        float lm = length(m);
+        m = lm > 0.0 ? m / lm : vec3(0.0);
+        float lo = min(min(dot(c[0], m), dot(c[1], m)), min(dot(c[2], m), dot(c[3], m)));
+        float hi = max(max(dot(c[0], m), dot(c[1], m)), max(dot(c[2], m), dot(c[3], m)));
+        if (-lo > hi) {  // towards the other corners
+            m = -m;
+            lo = -hi;
+        }
+        bool usable = ok && lm > 1e-7;
+        corners[8 * t + 4 + e] = vec4(m, usable ? lo - eps : -2.0);
+    }
 }

@@ -429,11 +429,47 @@ def test_edge_binning_and_chunked_passes_change_no_pixel(gl_ctx, demo, small_map
 
 
 @pytest.mark.parametrize("step", ["bstep", "pstep", "gpstep"])
+def test_edge_binning_changes_no_pixel_in_the_hard_cases(gl_ctx, monkeypatch, rng, step):
+    """The finest level's tests (hard edges, corner bounds, tile edge planes) against the frame without
+    them, on the hard cases: a closed icosphere around the eye (triangles around and behind it), a
+    random triangulated sphere crossing the view, slivers, an edge-on face, a vertex at the eye, and
+    a baked-like map (warped, with noise) besides the analytic one."""
+    import toolkit.raster.gl_raster as glr
+
+    V1, F1 = rh.icosphere(3, radius=30.0)
+    V2, F2 = rh.random_sphere(300, rng, radius=1.5, center=(0.3, -0.2, 3.0))
+    extra = np.array([[0.0, 0.0, 0.0], [1.0, 0.2, 2.1], [0.7, -0.4, 2.5],  # a vertex at the eye
+                      [2.0, 0.0, 2.5], [2.0, 1e-7, 2.5], [2.5, 1.0, 1.5],  # a sliver
+                      [-1.0, 0.0, 0.0], [-2.0, 1.0, 0.0], [-3.0, -1.0, 0.0]])  # the eye in its plane
+    sc = Scene(meshes=[Mesh(V1, F1, colors=rng.random((len(V1), 3))), Mesh(V2, F2, colors=rng.random((len(V2), 3))),
+                       Mesh(extra, np.arange(9).reshape(3, 3), colors=rng.random((9, 3)))])
+    d0, v0 = rh.MapMaker(rh.fisheye_dirs, (80, 60), fov_deg=200.0).map()
+    ys, xs = np.mgrid[0:60, 0:80]
+    warp = d0 + 0.03 * np.stack([np.sin(xs / 9.0), np.cos(ys / 6.0), np.sin((xs + ys) / 11.0)], -1)
+    warp += 1e-3 * rng.normal(size=warp.shape)
+    warp /= np.linalg.norm(warp, axis=-1, keepdims=True)
+    for d, v in ((d0, v0), (warp, v0)):
+        frames = {}
+        with Rasterizer(gl_ctx, d, v, tile=8) as r:
+            for key in ((False, False, False), (True, True, False), (True, True, True)):
+                monkeypatch.setattr(glr, "EDGE_TEST", key[0])
+                monkeypatch.setattr(glr, "HARD_EDGES", key[1])
+                monkeypatch.setattr(glr, "CORNER_TEST", key[2])
+                f = r.render(sc, np.zeros(3), step, "depth")
+                frames[key] = (f.coverage.copy(), f.color.copy(), f.depth.copy(), f.prim_id.copy())
+        assert frames[False, False, False][0].sum() > 0.9 * v.sum()  # the icosphere covers the view
+        for key in ((True, True, False), (True, True, True)):
+            for a, b in zip(frames[False, False, False], frames[key]):
+                np.testing.assert_array_equal(a, b)
+
+
+@pytest.mark.parametrize("step", ["bstep", "pstep", "gpstep"])
 def test_edge_binning_is_conservative_and_matches_its_twin(demo, small_map, step):
     """Every (tile, triangle) pair with a non-zero mask in the tile passes the edge test (numpy twin of
     the finest binning level's test: the ramp margin on every edge, and on the ramped edges only), and
     the test drops pairs the cap test keeps, the ramped-edges-only test more."""
-    from toolkit.raster.binning import MARGIN_MITER_PX, cone_edge_overlap, corner_edge_overlap, tile_corners
+    from toolkit.raster.binning import (MARGIN_MITER_PX, cone_edge_overlap, corner_edge_overlap, tile_corners,
+                                        tile_plane_apart)
     from toolkit.raster.fragments import evaluate
     from toolkit.raster.primitives import TRI
 
@@ -454,7 +490,9 @@ def test_edge_binning_is_conservative_and_matches_its_twin(demo, small_map, step
     hard = cone_edge_overlap(cones, prims.n, prims.soft, MARGIN_MITER_PX, all_hard=step == "bstep")
     assert edge[tiles, pi[hit]].all() and hard[tiles, pi[hit]].all()
     assert not (hard & ~edge).any()
-    corner = corner_edge_overlap(tile_corners(d, v, 8), prims.n, prims.soft, all_hard=step == "bstep")
+    tc = tile_corners(d, v, 8)
+    corner = corner_edge_overlap(tc, prims.n, prims.soft, all_hard=step == "bstep")
+    corner &= ~tile_plane_apart(tc, prims.n, prims.soft, all_hard=step == "bstep")
     assert corner[tiles, pi[hit]].all()
     cap = cone_cap_overlap(cones, prims.cap[:, :3], prim_bins(prims, px_ang.max()))
     tri = prims.kind == TRI
@@ -487,12 +525,39 @@ def test_tile_corner_bounds_hold_and_match_the_gpu(gl_ctx, rng):
             if len(g) == 0 or vv[0, 3] >= 8.0:
                 continue
             bounded += 1
-            assert ((g @ n.T).max(axis=0) <= (vv[:, :3] @ n.T).max(axis=0) + vv[0, 3]).all()
+            assert ((g @ n.T).max(axis=0) <= (vv[:4, :3] @ n.T).max(axis=0) + vv[0, 3]).all()
+            planes = vv[4:][vv[4:, 3] > -2.0]
+            assert len(planes) == 4 and (g @ planes[:, :3].T >= planes[:, 3]).all()
+            if d is d0:  # on a smooth map the corners lie on the planes: L is -eps (the patch's slack)
+                assert (planes[:, 3] >= -vv[0, 3] - 1e-9).all()
         assert bounded > 20
         with Rasterizer(gl_ctx, d, v, tile=8) as r:
-            gc = np.frombuffer(r.corner_buf.read(), np.float32).reshape(-1, 4, 4)
-        np.testing.assert_allclose(gc[:, :, :3], c[:, :, :3], atol=1e-6)
+            gc = np.frombuffer(r.corner_buf.read(), np.float32).reshape(-1, 8, 4)
+        np.testing.assert_allclose(gc[:, :4, :3], c[:, :4, :3], atol=1e-6)
         np.testing.assert_allclose(gc[:, 0, 3], c[:, 0, 3], atol=1e-5)
+        np.testing.assert_allclose(gc[:, 4:, 3], c[:, 4:, 3], atol=2e-5)
+        use = c[:, 4:, 3] > -2.0
+        assert use.sum() > 80
+        np.testing.assert_allclose(gc[:, 4:, :3][use], c[:, 4:, :3][use], atol=2e-5)
+
+
+def test_tri_vertices_span_the_triangle_region(rng):
+    """The vertex directions of a triangle's region are its corners (for a front-facing triangle seen
+    from the origin), and degenerate regions (coplanar normals) give no usable vertices."""
+    from toolkit.raster.binning import tri_vertices
+
+    A, B, C = (rng.normal(size=(50, 3)) + np.array([0, 0, 4.0]) for _ in range(3))
+    n = np.stack([np.cross(A, B), np.cross(B, C), np.cross(C, A)], axis=1)
+    n *= np.sign(np.einsum("pc,pc->p", n[:, 0], C))[:, None, None]  # inner side: the third vertex
+    n /= np.linalg.norm(n, axis=-1, keepdims=True)
+    w, ok = tri_vertices(n)
+    assert ok.all()
+    unit = lambda x: x / np.linalg.norm(x, axis=-1, keepdims=True)  # noqa: E731
+    # w0 = n3 x n1 is vertex A (edges CA and AB), w1 vertex B, w2 vertex C
+    np.testing.assert_allclose(w, np.stack([unit(A), unit(B), unit(C)], axis=1), atol=1e-9)
+    flat = np.stack([n[:, 0], n[:, 1], n[:, 0] + n[:, 1]], axis=1)
+    flat[:, 2] /= np.linalg.norm(flat[:, 2], axis=-1, keepdims=True)
+    assert not tri_vertices(flat)[1].any()
 
 
 @pytest.mark.parametrize("chunk", [16, 32])

@@ -203,27 +203,72 @@ def tile_corners(dirs: np.ndarray, valid: np.ndarray, tile: int) -> np.ndarray:
     the largest ``|G - B|`` over its valid pixels with ``B`` the bilinear mix of the corners at the
     pixel's place (``u = i / (w - 1)``, ``v = j / (h - 1)``), plus 2e-6. For every unit ``n``:
     ``G . n <= max_k c_k . n + eps`` (``B . n`` is a convex combination of the ``c_k . n``). ``eps = 8``
-    (no bound) where a corner pixel is invalid. Returns ``(T, 4, 4)``: ``(c00, eps), (c10, 0), (c01, 0),
-    (c11, 0)``, tiles row by row.
+    (no bound) where a corner pixel is invalid. Then the tile's four edge planes through the origin,
+    ``m = normalize(c_a x c_b)`` for the corner pairs (00, 10), (10, 11), (11, 01), (01, 00), oriented
+    towards the other corners, with ``L = min_k c_k . m - eps``: every pixel has ``G . m >= L``; ``L = -2``
+    (no bound) for a degenerate edge or without a corner bound. Returns ``(T, 8, 4)``: ``(c00, eps),
+    (c10, 0), (c01, 0), (c11, 0)``, then ``(m, L)`` of the four edges, tiles row by row.
     """
     H, W = valid.shape
     d = np.where(valid[..., None], np.asarray(dirs, dtype=np.float64), 0.0)
     ty, tx = -(-H // tile), -(-W // tile)
-    out = np.zeros((ty * tx, 4, 4))
+    out = np.zeros((ty * tx, 8, 4))
     for t in range(ty * tx):
         y0, x0 = (t // tx) * tile, (t % tx) * tile
         h, w = min(tile, H - y0), min(tile, W - x0)
         g, v = d[y0:y0 + h, x0:x0 + w], valid[y0:y0 + h, x0:x0 + w]
         c = np.stack([g[0, 0], g[0, -1], g[-1, 0], g[-1, -1]])
-        out[t, :, :3] = c
+        out[t, :4, :3] = c
+        out[t, 4:, 3] = -2.0
         if not (v[0, 0] and v[0, -1] and v[-1, 0] and v[-1, -1]):
             out[t, 0, 3] = 8.0
             continue
         u = (np.arange(w) / (w - 1) if w > 1 else np.zeros(1))[None, :, None]
         vv = (np.arange(h) / (h - 1) if h > 1 else np.zeros(1))[:, None, None]
         b = (1 - vv) * ((1 - u) * c[0] + u * c[1]) + vv * ((1 - u) * c[2] + u * c[3])
-        out[t, 0, 3] = float(np.linalg.norm(g - b, axis=-1)[v].max()) + 2e-6
+        eps = float(np.linalg.norm(g - b, axis=-1)[v].max()) + 2e-6
+        out[t, 0, 3] = eps
+        ring = c[[0, 1, 3, 2]]  # around the tile
+        for e in range(4):
+            m = np.cross(ring[e], ring[(e + 1) % 4])
+            lm = np.linalg.norm(m)
+            if lm <= 1e-7:
+                continue
+            m = m / lm
+            dots = ring @ m
+            if -dots.min() > dots.max():
+                m, dots = -m, -dots
+            out[t, 4 + e, :3], out[t, 4 + e, 3] = m, dots.min() - eps
     return out
+
+
+def tri_vertices(normals: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Unit vertex directions ``(P, 3, 3)`` of triangle regions ``{G : G . n_k >= 0}`` from their edge
+    normals ``(P, 3, 3)`` (numpy twin of ``vs_tri_vertices``), and ``(P,)`` bool: usable (the three are
+    independent, so the region is the cone they span)."""
+    n = np.asarray(normals, dtype=np.float64)
+    w = np.stack([np.cross(n[:, 2], n[:, 0]), np.cross(n[:, 0], n[:, 1]), np.cross(n[:, 1], n[:, 2])], axis=1)
+    lw = np.linalg.norm(w, axis=-1)
+    ok = (lw >= 1e-6).all(axis=1)
+    w = w / np.maximum(lw, 1e-300)[..., None]
+    s = np.einsum("pkc,pkc->pk", w, n[:, [1, 2, 0]])
+    w = np.where((s < 0)[..., None], -w, w)
+    return w, ok & (np.abs(s) > 1e-4).all(axis=1)
+
+
+def tile_plane_apart(corners: np.ndarray, normals: np.ndarray, soft: np.ndarray,
+                     all_hard: bool = False) -> np.ndarray:
+    """Is an all-hard triangle beyond one of a tile's edge planes? numpy twin of
+    ``vs_tile_plane_apart``: ``max_k w_k . m < min(L, 0) - 1e-5`` for some plane ``(m, L)`` of
+    :func:`tile_corners` (``w_k`` from :func:`tri_vertices`); False for triangles with a ramped edge
+    (their masks reach past the region) and without usable vertices. ``(T, P)`` bool."""
+    w, ok = tri_vertices(normals)
+    s = np.asarray(soft, dtype=np.int64)
+    hard = ok & ((((s | (s >> 3)) & 7) == 0) | all_hard)
+    planes = corners[:, 4:]
+    mu = np.einsum("tec,pkc->tpek", planes[..., :3], w).max(axis=-1)  # (T, P, 4)
+    lim = np.minimum(planes[..., 3], 0.0)[:, None, :] - 1e-5
+    return (mu < lim).any(axis=-1) & hard[None]
 
 
 def corner_edge_overlap(corners: np.ndarray, normals: np.ndarray, soft: np.ndarray,

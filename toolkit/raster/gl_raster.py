@@ -305,7 +305,7 @@ class Rasterizer:
         self.tiles_y, self.tiles_x = self.levels[0]["ny"], self.levels[0]["nx"]
         self.n_tiles = self.levels[0]["n"]
         # the finest tiles' corner bounds (tile_corners.comp) for the hard edges' test
-        self.corner_buf = ctx.buffer(reserve=self.n_tiles * 64)
+        self.corner_buf = ctx.buffer(reserve=self.n_tiles * 128)
         for k in range(len(self.levels) - 1):  # parent (coarser level) of every tile
             lv, up = self.levels[k], self.levels[k + 1]
             ty, tx = np.divmod(np.arange(lv["n"]), lv["nx"])
