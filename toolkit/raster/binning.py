@@ -7,7 +7,8 @@ tile whose directions spread over more than a hemisphere gets pi (always overlap
 map kind, analytic or baked, since it only reads the directions.
 
 GLSL twin: ``shaders/raster/binning.glsl``. The coarse level is binned here in numpy (ordered lists);
-the fine level on the GPU (``bin_fine.comp``).
+the finer levels on the GPU (``bin_refine.comp``), the finest with the edge tests whose twins are
+:func:`cone_edge_overlap`, :func:`corner_edge_overlap` and :func:`tile_plane_apart`.
 """
 
 from __future__ import annotations

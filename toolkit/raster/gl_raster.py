@@ -4,8 +4,9 @@ Per map (:class:`Rasterizer`, again on :meth:`Rasterizer.set_map` for a dynamic 
 viewer map after the eye moved): the directions are uploaded, ``map_prep.comp`` computes the
 derivative textures and gpstep's delta, and ``tile_cones.comp`` the bounding cones of the tiles of
 every binning level (fine: ``tile`` px, then ``coarse`` times larger up to >= 128 px), for two ramp
-margins (1.5 px with the miter test, 3.5 px without), all on the GPU (numpy twins:
-:func:`toolkit.raster.steps.map_derivatives`, :func:`toolkit.raster.binning.tile_cones`).
+margins (1.5 px with the miter test, 3.5 px without), and ``tile_corners.comp`` the finest tiles'
+corner bounds and edge planes, all on the GPU (numpy twins: :func:`toolkit.raster.steps.map_derivatives`,
+:func:`toolkit.raster.binning.tile_cones`, :func:`toolkit.raster.binning.tile_corners`).
 
 Per frame (:meth:`Rasterizer.render`):
 
@@ -19,8 +20,9 @@ Per frame (:meth:`Rasterizer.render`):
    lists of the primitives whose bounding cap meets the tile's cone;
 3. ``bin_refine.comp`` once per finer level: one invocation per parent tile walks its list once
    and appends each primitive to the lists of the children it may touch (cap against cone; at the
-   finest level also the triangle's edges against the cone), order preserved, no atomics or
-   barriers;
+   finest level also the triangle's edges: a ramped edge against the cone with its ramp margin, a
+   hard edge against the cone of the pixel centres and the tile's corner bound, and a triangle with
+   hard edges only against the tile's edge planes), order preserved, no atomics or barriers;
 4. ``raster.comp``: one invocation per pixel, one workgroup per fine tile and chunk of its list
    (:func:`raster_plan`: chunks of :data:`CHUNK`, the last one by a 4- to 32-entry program),
    evaluates only the primitives of its tile's list, so the cost follows the covered pixels. The
