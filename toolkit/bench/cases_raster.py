@@ -14,6 +14,7 @@ reduced map measures a different workload than the one timed.
 from __future__ import annotations
 
 import dataclasses
+import time
 
 import numpy as np
 
@@ -168,6 +169,7 @@ def _cube_settings(quick: bool):
 
 
 SPP_GRIDS = (1, 2, 4)  # 1, 4, 16 samples per pixel
+FAST_MS = 300  # methods whose warm-up frame took less are timed in their own, longer round robin
 QUICK_SPP_GRIDS = (1,)
 
 
@@ -267,8 +269,27 @@ def raster_methods(ctx, cfg) -> list[dict]:
             warm[label] = 0 if family == "raycast" and args[0] > 1 else cfg.warmup
         heavy = {label for family, label, args in listed if family == "raycast" and args[0] >= 4}
         rounds = cfg.repeat if cfg.quick else max(cfg.repeat, cfg.raster_rounds)
-        timings = time_round_robin({k: f for k, f in fns.items() if k not in heavy}, repeat=rounds,
-                                   warmup={k: w for k, w in warm.items() if k not in heavy})
+        # the warm-up runs sort the others by their cost: the methods of tens of ms (every sphere
+        # setting without supersampling, cube 512 and 1024) get fast_rounds rounds of their own, a
+        # round a second or so, so that the VM's phases (seconds long, +-40% here) hit them in pairs
+        # and their medians settle; the rest rounds of their own
+        warm_ms = {}
+        for k, f in fns.items():
+            if k in heavy:
+                continue
+            for i in range(warm[k]):
+                t0 = time.perf_counter()
+                f()
+                warm_ms[k] = 1e3 * (time.perf_counter() - t0)
+        fast = [k for k in fns if k not in heavy and warm_ms.get(k, np.inf) < FAST_MS]
+        slow = [k for k in fns if k not in heavy and k not in fast]
+        timings = {}
+        if fast:
+            timings.update(time_round_robin({k: fns[k] for k in fast}, warmup=0,
+                                            repeat=rounds if cfg.quick else max(rounds, cfg.raster_fast_rounds)))
+        if slow:
+            timings.update(time_round_robin({k: fns[k] for k in slow}, repeat=rounds,
+                                            warmup={k: 0 if k in warm_ms else warm[k] for k in slow}))
         for label in heavy:
             timings[label] = time_it(fns[label], repeat=cfg.repeat, warmup=warm[label], budget_s=60)
         for family, label, args in listed:
@@ -293,8 +314,10 @@ def raster_methods(ctx, cfg) -> list[dict]:
             "id": f"raster_{slug}",
             "title": f"Rasterization methods — {wl.name} map, {sc.n_triangles} triangles",
             "intro": f"ms/frame (with readback to numpy) at {w}x{h}, timed round-robin: after the warm-up runs "
-                     f"each of {rounds} rounds runs every method once, so that the shared machine's slow "
-                     "phases hit all methods alike (the 16 spp ray cast, seconds a frame, is timed on its own, "
+                     f"each round runs every method of its group once, so that the shared machine's slow "
+                     f"phases hit the methods of a group alike: the methods whose warm-up run took under "
+                     f"{FAST_MS} ms ({len(fast)}) in {max(rounds, cfg.raster_fast_rounds) if not cfg.quick else rounds} "
+                     f"rounds, the others in {rounds} (the 16 spp ray cast, seconds a frame, is timed on its own, "
                      f"{cfg.repeat} runs). Accuracy of the same {w}x{h} frames on "
                      f"{ys.shape[0]} random {BLOCK_PX}x{BLOCK_PX} blocks ({int(valid_b.sum())} valid pixels, the "
                      f"same blocks for every method) against ray casting at {GT_GRID}x{GT_GRID} samples per "

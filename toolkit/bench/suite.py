@@ -23,6 +23,9 @@ class BenchConfig:
     #: 16 spp frame; with its chunked version (2-3 s) and the GPU box filter of supersampling, seven
     #: rounds fit
     raster_rounds: int = 7
+    #: rounds of the methods of tens of ms (cases_raster.FAST_MS): a round takes about a second, and
+    #: single frames there ranged over +-40% within a minute on the benchmark VM
+    raster_fast_rounds: int = 21
     warmup: int = 1
     repo: Path = Path(".")
     plots_dir: Path = Path("docs/img/bench")
