@@ -269,18 +269,19 @@ def raster_methods(ctx, cfg) -> list[dict]:
             warm[label] = 0 if family == "raycast" and args[0] > 1 else cfg.warmup
         heavy = {label for family, label, args in listed if family == "raycast" and args[0] >= 4}
         rounds = cfg.repeat if cfg.quick else max(cfg.repeat, cfg.raster_rounds)
-        # the warm-up runs sort the others by their cost: the methods of tens of ms (every sphere
-        # setting without supersampling, cube 512 and 1024) get fast_rounds rounds of their own, a
-        # round a second or so, so that the VM's phases (seconds long, +-40% here) hit them in pairs
-        # and their medians settle; the rest rounds of their own
+        # after the warm-up runs, one untimed probe run per method sorts them by their cost (a warm-up
+        # run may compile): the methods of tens of ms get fast_rounds rounds of their own, a round a
+        # second or so, so that the VM's phases (seconds long, +-40% here) hit them in pairs and their
+        # medians settle; the rest rounds of their own
         warm_ms = {}
         for k, f in fns.items():
             if k in heavy:
                 continue
             for i in range(warm[k]):
-                t0 = time.perf_counter()
                 f()
-                warm_ms[k] = 1e3 * (time.perf_counter() - t0)
+            t0 = time.perf_counter()
+            f()
+            warm_ms[k] = 1e3 * (time.perf_counter() - t0)
         fast = [k for k in fns if k not in heavy and warm_ms.get(k, np.inf) < FAST_MS]
         slow = [k for k in fns if k not in heavy and k not in fast]
         timings = {}
@@ -288,8 +289,7 @@ def raster_methods(ctx, cfg) -> list[dict]:
             timings.update(time_round_robin({k: fns[k] for k in fast}, warmup=0,
                                             repeat=rounds if cfg.quick else max(rounds, cfg.raster_fast_rounds)))
         if slow:
-            timings.update(time_round_robin({k: fns[k] for k in slow}, repeat=rounds,
-                                            warmup={k: 0 if k in warm_ms else warm[k] for k in slow}))
+            timings.update(time_round_robin({k: fns[k] for k in slow}, repeat=rounds, warmup=0))
         for label in heavy:
             timings[label] = time_it(fns[label], repeat=cfg.repeat, warmup=warm[label], budget_s=60)
         for family, label, args in listed:
@@ -315,8 +315,8 @@ def raster_methods(ctx, cfg) -> list[dict]:
             "title": f"Rasterization methods — {wl.name} map, {sc.n_triangles} triangles",
             "intro": f"ms/frame (with readback to numpy) at {w}x{h}, timed round-robin: after the warm-up runs "
                      f"each round runs every method of its group once, so that the shared machine's slow "
-                     f"phases hit the methods of a group alike: the methods whose warm-up run took under "
-                     f"{FAST_MS} ms ({len(fast)}) in {max(rounds, cfg.raster_fast_rounds) if not cfg.quick else rounds} "
+                     f"phases hit the methods of a group alike: the methods whose probe run (after the warm-up) took "
+                     f"under {FAST_MS} ms ({len(fast)}) in {max(rounds, cfg.raster_fast_rounds) if not cfg.quick else rounds} "
                      f"rounds, the others in {rounds} (the 16 spp ray cast, seconds a frame, is timed on its own, "
                      f"{cfg.repeat} runs). Accuracy of the same {w}x{h} frames on "
                      f"{ys.shape[0]} random {BLOCK_PX}x{BLOCK_PX} blocks ({int(valid_b.sum())} valid pixels, the "
@@ -324,9 +324,9 @@ def raster_methods(ctx, cfg) -> list[dict]:
                      "pixel (for the baked map the sub-pixel directions are bilinear in the map); measuring at "
                      "the timed resolution keeps each method's sampling density and the triangles' size in "
                      "pixels those of the timed workload. 'seam px': pixels whose 3x3 neighbourhood is fully "
-                     "covered in the ground truth but whose coverage is not 1 ± 0.01. Ray casting is timed "
-                     "without a warm-up run of its own at 4 and 16 spp (nothing to compile; the 1 spp runs "
-                     "come first).",
+                     "covered in the ground truth but whose coverage is not 1 ± 0.01. Ray casting has no "
+                     "warm-up run of its own at 4 and 16 spp (nothing to compile; the 1 spp runs come first; "
+                     "4 spp has its probe run).",
             "columns": ["method", "median_ms", "min–max", "runs", "edge px", "edge cov err mean", "edge cov err max",
                         "empty/interior exact %", "PSNR dB", "depth err mean (m)", "seam px"],
             "rows": rows,
