@@ -169,7 +169,8 @@ def _cube_settings(quick: bool):
 
 
 SPP_GRIDS = (1, 2, 4)  # 1, 4, 16 samples per pixel
-FAST_MS = 300  # methods whose warm-up frame took less are timed in their own, longer round robin
+FAST_MS = 300  # methods whose fastest probe frame took less are timed in their own, longer round robin
+PROBE_RUNS = 2
 QUICK_SPP_GRIDS = (1,)
 
 
@@ -269,19 +270,21 @@ def raster_methods(ctx, cfg) -> list[dict]:
             warm[label] = 0 if family == "raycast" and args[0] > 1 else cfg.warmup
         heavy = {label for family, label, args in listed if family == "raycast" and args[0] >= 4}
         rounds = cfg.repeat if cfg.quick else max(cfg.repeat, cfg.raster_rounds)
-        # after the warm-up runs, one untimed probe run per method sorts them by their cost (a warm-up
-        # run may compile): the methods of tens of ms get fast_rounds rounds of their own, a round a
-        # second or so, so that the VM's phases (seconds long, +-40% here) hit them in pairs and their
-        # medians settle; the rest rounds of their own
+        # after the warm-up runs, untimed probe runs sort the methods by their cost (a warm-up run may
+        # compile; the fastest of PROBE_RUNS, since one probe of cube 512 once took three times its
+        # median): the methods of tens of ms get fast_rounds rounds of their own, a round a second or
+        # so, so that the VM's phases (seconds long, +-40% here) hit them in pairs and their medians
+        # settle; the rest rounds of their own
         warm_ms = {}
         for k, f in fns.items():
             if k in heavy:
                 continue
             for i in range(warm[k]):
                 f()
-            t0 = time.perf_counter()
-            f()
-            warm_ms[k] = 1e3 * (time.perf_counter() - t0)
+            for i in range(PROBE_RUNS):
+                t0 = time.perf_counter()
+                f()
+                warm_ms[k] = min(warm_ms.get(k, np.inf), 1e3 * (time.perf_counter() - t0))
         fast = [k for k in fns if k not in heavy and warm_ms.get(k, np.inf) < FAST_MS]
         slow = [k for k in fns if k not in heavy and k not in fast]
         timings = {}
@@ -315,8 +318,8 @@ def raster_methods(ctx, cfg) -> list[dict]:
             "title": f"Rasterization methods — {wl.name} map, {sc.n_triangles} triangles",
             "intro": f"ms/frame (with readback to numpy) at {w}x{h}, timed round-robin: after the warm-up runs "
                      f"each round runs every method of its group once, so that the shared machine's slow "
-                     f"phases hit the methods of a group alike: the methods whose probe run (after the warm-up) took "
-                     f"under {FAST_MS} ms ({len(fast)}) in {max(rounds, cfg.raster_fast_rounds) if not cfg.quick else rounds} "
+                     f"phases hit the methods of a group alike: the methods whose faster of {PROBE_RUNS} probe runs "
+                     f"(after the warm-up) took under {FAST_MS} ms ({len(fast)}) in {max(rounds, cfg.raster_fast_rounds) if not cfg.quick else rounds} "
                      f"rounds, the others in {rounds} (the 16 spp ray cast, seconds a frame, is timed on its own, "
                      f"{cfg.repeat} runs). Accuracy of the same {w}x{h} frames on "
                      f"{ys.shape[0]} random {BLOCK_PX}x{BLOCK_PX} blocks ({int(valid_b.sum())} valid pixels, the "
@@ -326,7 +329,7 @@ def raster_methods(ctx, cfg) -> list[dict]:
                      "pixels those of the timed workload. 'seam px': pixels whose 3x3 neighbourhood is fully "
                      "covered in the ground truth but whose coverage is not 1 ± 0.01. Ray casting has no "
                      "warm-up run of its own at 4 and 16 spp (nothing to compile; the 1 spp runs come first; "
-                     "4 spp has its probe run).",
+                     "4 spp has its probe runs).",
             "columns": ["method", "median_ms", "min–max", "runs", "edge px", "edge cov err mean", "edge cov err max",
                         "empty/interior exact %", "PSNR dB", "depth err mean (m)", "seam px"],
             "rows": rows,
