@@ -200,14 +200,18 @@ class Scene3D:
     """
 
     def __init__(self, prev, *, layer: str = "light", window_size=(800, 600), off_screen: bool = True,
-                 layers=None):
+                 layers=None, multi_samples: int | None = None):
+        """``multi_samples``: the render window's MSAA samples (None: pyvista's theme, 8; ``--watch``
+        passes 0: on llvmpipe a 560x420 shot takes ~30 ms without against ~80 ms with 8 samples)."""
         pv = _pv()
         from toolkit.venue.geometry import mirror_mesh
 
         self.prev = prev
+        self.size = _scene_size(prev)
         self.shared = off_screen
         self.pl = pl = (offscreen_plotter(window_size) if off_screen
                         else pv.Plotter(off_screen=False, window_size=list(window_size)))
+        pl.render_window.SetMultiSamples(pv.global_theme.multi_samples if multi_samples is None else int(multi_samples))
         pl.set_background("#1e1e1e")
         self.layers = list(layers or LAYERS)
         self.layer_actors: dict = {k: [] for k in self.layers}
@@ -278,6 +282,7 @@ class Scene3D:
                 self.pl.remove_actor(actor, render=False)
             self.groups[group] = []
         self.prev = prev
+        self.size = _scene_size(prev)
         self._add_moving(prev)
         self.show_layer(self.layer)
         return True
@@ -316,14 +321,22 @@ class Scene3D:
             a.SetVisibility(bool(flag))
 
     def set_camera(self, which: str = "overview", view_angle: float | None = None) -> None:
+        """Place the camera. The vtkCamera is set directly: pyvista's ``camera_position`` setter resets
+        the clipping range from every actor's bounds (~15-30 ms a shot here), which is set explicitly."""
         prev = self.prev
         if which == "viewer":
-            self.pl.camera_position = viewer_camera(prev)
-            self.pl.camera.view_angle = view_angle or 100.0
+            pos, focal, up = viewer_camera(prev)
+            angle = view_angle or 100.0
         else:
-            self.pl.camera_position = overview_camera(prev)
-            self.pl.camera.view_angle = view_angle or 30.0
-        self.pl.camera.clipping_range = (0.005 * _scene_size(prev), 10 * _scene_size(prev))
+            pos, focal, up = overview_camera(prev, self.size)
+            angle = view_angle or 30.0
+        cam = self.pl.renderer.GetActiveCamera()
+        cam.SetPosition(*pos)
+        cam.SetFocalPoint(*focal)
+        cam.SetViewUp(*up)
+        cam.SetViewAngle(angle)
+        cam.SetClippingRange(0.005 * self.size, 10 * self.size)
+        self.pl.renderer.camera_set = True
 
     def shot(self, layer: str = "light", camera: str = "overview", *, rays: bool = True,
              view_angle: float | None = None) -> np.ndarray:
@@ -332,6 +345,11 @@ class Scene3D:
         self.set_visible("rays", rays and camera != "viewer")
         self.set_visible("viewer", camera != "viewer")
         self.set_camera(camera, view_angle)
+        # VTK's EGL window draws in the thread's one EGL context, the one moderngl's passes (the bake,
+        # the rasterizer) use too (eglGetCurrentContext is the same for both): VTK's cache of the GL
+        # state is stale after them, and its first frame came out wrong (black, a scalar bar's title
+        # blown up). Re-read the state before drawing.
+        self.pl.render_window.GetState().Reset()
         self.pl.render()  # screenshot() may hand back the last frame: draw this one first
         img = self.pl.screenshot(return_img=True)
         return np.asarray(img)[..., :3].copy()
@@ -351,11 +369,11 @@ def _mirror_specs(venue) -> list:
     return [m.model_dump(mode="json") if hasattr(m, "model_dump") else repr(m) for m in venue.mirrors]
 
 
-def overview_camera(prev):
+def overview_camera(prev, size: float | None = None):
     """``(position, focal point, view up)`` looking at the venue from outside, behind the viewer and above."""
     pts = prev.surfaces.points
     c = 0.5 * (pts.min(0) + pts.max(0))
-    size = _scene_size(prev)
+    size = _scene_size(prev) if size is None else size
     fwd = prev.audience["world_from_view"][:, 2]
     horiz = np.array([fwd[0], fwd[1], 0.0])
     horiz = horiz / np.linalg.norm(horiz) if np.linalg.norm(horiz) > 1e-6 else np.array([0.0, 1.0, 0.0])
