@@ -88,8 +88,4 @@ def _watch(path, output, eye, content, effects, scale, bake_dir, contrast, html,
         sc = keep.get("scene")
         if sc is not None:
             sc.close()
-        if keep.get("figure") is not None:
-            import matplotlib.pyplot as plt
-
-            plt.close(keep["figure"]["figure"])
     return updates
