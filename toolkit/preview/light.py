@@ -25,23 +25,52 @@ import numpy as np
 from toolkit.bake.plan import COUNTERS
 
 
+@dataclass
+class LitTaps:
+    """The bilinear taps of continuous pixel coords over the lit pixels of one picture, for sampling
+    many pictures at the same points (:func:`sample_lit`): flat pixel indices ``(4, n)``, their
+    weights ``(4, n)`` (0 on unlit pixels), and the weights' sum ``(n,)``."""
+
+    shape: tuple
+    index: np.ndarray
+    weight: np.ndarray
+    wsum: np.ndarray
+
+
+def lit_taps(lit: np.ndarray, u, v) -> LitTaps:
+    """:class:`LitTaps` of ``(u, v)`` in a picture whose valid pixels are ``lit (H, W)``."""
+    from toolkit.runtime.simulate import bilinear_taps
+
+    lit = np.asarray(lit)
+    h, w = lit.shape[:2]
+    x0, x1, y0, y1, fx, fy = bilinear_taps((h, w), u, v)
+    index = np.stack([y0 * w + x0, y0 * w + x1, y1 * w + x0, y1 * w + x1])
+    weight = np.stack([(1 - fx) * (1 - fy), fx * (1 - fy), (1 - fx) * fy, fx * fy])
+    weight = weight * lit.reshape(-1)[index]
+    wsum = np.zeros(fx.shape)
+    for k in range(4):  # the sum in the order remap_lit always took it
+        wsum += weight[k]
+    return LitTaps((h, w), index, weight, wsum)
+
+
+def sample_lit(taps: LitTaps, img: np.ndarray) -> np.ndarray:
+    """``img (H, W[, C])`` at the taps' points (weights renormalized over the lit pixels; 0 where a
+    point has no lit tap)."""
+    img = np.asarray(img, dtype=np.float64)
+    flat = img.reshape((taps.shape[0] * taps.shape[1],) + img.shape[2:])
+    acc = np.zeros(taps.wsum.shape + img.shape[2:])
+    for k in range(4):
+        wt = taps.weight[k]
+        acc += (wt[:, None] * flat[taps.index[k]]) if img.ndim == 3 else wt * flat[taps.index[k]]
+    ok = taps.wsum > 1e-12
+    den = np.where(ok, taps.wsum, 1.0)
+    return np.where(ok[:, None], acc / den[:, None], 0.0) if img.ndim == 3 else np.where(ok, acc / den, 0.0)
+
+
 def remap_lit(img: np.ndarray, lit: np.ndarray, u, v) -> np.ndarray:
     """Bilinear samples of ``img (H, W[, C])`` at continuous pixel coords ``(u, v)`` over the ``lit``
     pixels only (weights renormalized; a masked neighbour holds 0 and must not pull the value down)."""
-    from toolkit.runtime.simulate import bilinear_taps
-
-    img = np.asarray(img, dtype=np.float64)
-    x0, x1, y0, y1, fx, fy = bilinear_taps(img.shape[:2], u, v)
-    acc = np.zeros(fx.shape + img.shape[2:])
-    wsum = np.zeros(fx.shape)
-    for yy, xx, wt in ((y0, x0, (1 - fx) * (1 - fy)), (y0, x1, fx * (1 - fy)),
-                       (y1, x0, (1 - fx) * fy), (y1, x1, fx * fy)):
-        wt = wt * lit[yy, xx]
-        wsum += wt
-        acc += (wt[:, None] * img[yy, xx]) if img.ndim == 3 else wt * img[yy, xx]
-    ok = wsum > 1e-12
-    den = np.where(ok, wsum, 1.0)
-    return np.where(ok[:, None], acc / den[:, None], 0.0) if img.ndim == 3 else np.where(ok, acc / den, 0.0)
+    return sample_lit(lit_taps(lit, u, v), img)
 
 
 def picture_solid_angle(projector, active, size) -> float:
@@ -98,25 +127,28 @@ def projector_light(projector, bake, active) -> ProjectorLight:
         resolution=(w, h))
 
 
-def gain(active, light: ProjectorLight, bake, u, v) -> np.ndarray:
-    """Illuminance (lux) of a full-white pixel at continuous picture coords ``(u, v)`` (n,)."""
+def gain(active, light: ProjectorLight, bake, u, v, taps: LitTaps | None = None) -> np.ndarray:
+    """Illuminance (lux) of a full-white pixel at continuous picture coords ``(u, v)`` (n,);
+    ``taps``: their :func:`lit_taps` over ``bake.hit``, when the caller has them."""
     u = np.asarray(u, dtype=np.float64)
     v = np.asarray(v, dtype=np.float64)
+    if taps is None and ("inverse_square" in active or "incidence" in active):
+        taps = lit_taps(bake.hit, u, v)
     g = np.full(u.shape, light.intensity_cd)
     if "inverse_square" in active:
         COUNTERS["sim:inverse_square"] += 1
-        d = remap_lit(bake.path_length, bake.hit, u, v)
+        d = sample_lit(taps, bake.path_length)
         g = g / np.maximum(d, 1e-6) ** 2
     else:
         g = g / light.ref_distance_m ** 2
     if "incidence" in active:
         COUNTERS["sim:incidence"] += 1
         if bake.cos_incidence is not None:
-            cos = remap_lit(bake.cos_incidence, bake.hit, u, v)
+            cos = sample_lit(taps, bake.cos_incidence)
         else:  # a bake without the cosine pass (baked without 'incidence'): from the geometry
             from toolkit.preview.quality import incidence_deg
 
-            cos = remap_lit(np.cos(np.radians(incidence_deg(bake))), bake.hit, u, v)
+            cos = sample_lit(taps, np.cos(np.radians(incidence_deg(bake))))
         g = g * np.clip(cos, 0.0, 1.0)
     if "vignetting" in active and light.vignetting > 0:
         COUNTERS["sim:vignetting"] += 1
@@ -145,7 +177,30 @@ def locate_all(locators, points, surface_id, normals) -> list[Located]:
     return out
 
 
-def light_at(active, lights, bakes, located, pictures, *, contrast: float | None = None):
+@dataclass
+class LitPoints:
+    """What every :func:`light_at` over the same located points shares, per projector: the points
+    it finds, their taps over its lit pixels and its full-white gain there (computed once: the
+    preview lights the same surface samples with four sets of pictures)."""
+
+    index: list   # per projector: (m,) indices of the found points
+    taps: list    # per projector: LitTaps of those points
+    gain: list    # per projector: (m,) lux of full white
+
+
+def lit_points(active, lights, bakes, located) -> LitPoints:
+    idx, taps, gains = [], [], []
+    for light, bake, loc in zip(lights, bakes, located):
+        i = np.flatnonzero(loc.found)
+        t = lit_taps(bake.hit, loc.u[i], loc.v[i])
+        idx.append(i)
+        taps.append(t)
+        gains.append(gain(active, light, bake, loc.u[i], loc.v[i], taps=t) if i.size else np.zeros(0))
+    return LitPoints(idx, taps, gains)
+
+
+def light_at(active, lights, bakes, located, pictures, *, contrast: float | None = None,
+             points: LitPoints | None = None):
     """Illuminance (lux, RGB) at the located points from every projector's linear ``pictures``.
 
     Parameters
@@ -154,6 +209,7 @@ def light_at(active, lights, bakes, located, pictures, *, contrast: float | None
     pictures : list of ``(H, W, 3)`` linear frames, or ``None`` entries for full white
     contrast : float, optional -- full-on / full-off ratio for every projector (``black_level`` only;
         default: each projector's ``brightness.contrast``)
+    points : :func:`lit_points` of ``located``, to share between calls (made here when None)
 
     Returns
     -------
@@ -162,13 +218,12 @@ def light_at(active, lights, bakes, located, pictures, *, contrast: float | None
     n = located[0].u.shape[0] if located else 0
     lux = np.zeros((n, 3))
     count = np.zeros(n, dtype=np.int64)
-    for light, bake, loc, pic in zip(lights, bakes, located, pictures):
-        if not loc.found.any():
+    if points is None:
+        points = lit_points(active, lights, bakes, located)
+    for light, idx, taps, g, pic in zip(lights, points.index, points.taps, points.gain, pictures):
+        if idx.size == 0:
             continue
-        idx = np.flatnonzero(loc.found)
-        uu, vv = loc.u[idx], loc.v[idx]
-        g = gain(active, light, bake, uu, vv)
-        col = np.ones((idx.size, 3)) if pic is None else remap_lit(pic, bake.hit, uu, vv)
+        col = np.ones((idx.size, 3)) if pic is None else sample_lit(taps, pic)
         if "black_level" in active:
             COUNTERS["sim:black_level"] += 1
             black = 1.0 / float(light.contrast if contrast is None else contrast)
