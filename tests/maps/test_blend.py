@@ -143,3 +143,36 @@ def test_locator_does_not_place_a_point_in_an_unlit_pixel():
     assert found.tolist() == [False, True]
     assert abs(u[1] - 4.25) < 1e-9 and abs(v[1] - 3.5) < 1e-9
     assert u[0] == 0.0 and v[0] == 0.0
+
+
+def test_locator_nearest_first_picks_as_one_nearest_k_query():
+    """``locate`` asks the k-d tree for the nearest sample first and for the NEAREST_K nearest only
+    where that one is not acceptable: the same pick as one NEAREST_K query for every point, on a
+    corner where two walls meet (the case NEAREST_K is for), jittered so that no two samples tie."""
+    from toolkit.maps.blend import NEAREST_K, CoverageLocator
+
+    class OneQuery(CoverageLocator):
+        def _pick(self, points, surface_id, normals, kk, bound):
+            return super()._pick(points, surface_id, normals, NEAREST_K, bound)
+
+    rng = np.random.default_rng(7)
+    h, w = 24, 32
+    jj, ii = np.mgrid[0:h, 0:w].astype(np.float64)
+    s = 0.01 * (ii + 0.5 + 0.05 * rng.standard_normal((h, w)))
+    z = -0.01 * (jj + 0.5 + 0.05 * rng.standard_normal((h, w)))
+    left = ii < w // 2  # wall 0 along x, wall 1 turning 90 degrees into y at the picture's middle
+    x0 = 0.01 * (w // 2)
+    wp = np.where(left[..., None], np.stack([s, np.full((h, w), 2.0), z], -1),
+                  np.stack([np.full((h, w), x0), 2.0 - (s - x0), z], -1))
+    normals = np.where(left[..., None], [0.0, -1.0, 0.0], [-1.0, 0.0, 0.0])
+    sid = np.where(left, 0, 1).astype(np.int32)
+    hit = rng.random((h, w)) > 0.1
+    args = (wp, hit, sid)
+    pick = rng.integers(0, h * w, 3000)
+    pts = wp.reshape(-1, 3)[pick] + 0.004 * rng.standard_normal((3000, 3))
+    psid, pn = sid.reshape(-1)[pick], normals.reshape(-1, 3)[pick]
+    got = CoverageLocator(*args, normals=normals).locate(pts, psid, pn)
+    ref = OneQuery(*args, normals=normals).locate(pts, psid, pn)
+    assert 0.3 < got[2].mean() < 1.0  # some found, some not
+    for a, b in zip(got, ref):
+        assert np.array_equal(a, b)

@@ -113,6 +113,26 @@ class CoverageLocator:
         out = np.where(use_f[..., None], fwd, out)
         return np.where(use_b[..., None], bwd, out)
 
+    def _pick(self, points, surface_id, normals, kk: int, bound: float):
+        """The nearest acceptable lit sample among the ``kk`` nearest of each point: ``(ok, row, col,
+        footprint, any)`` (ok False where none is; row, col then of the nearest or 0; ``any``: some lit
+        sample lies within ``bound``)."""
+        n = points.shape[0]
+        dist, k = self.tree.query(points, k=kk, distance_upper_bound=bound, workers=-1)
+        dist, k = dist.reshape(n, kk), k.reshape(n, kk)
+        near = np.isfinite(dist) & (k < self.rows.size)
+        k = np.where(near, k, 0)
+        r, c = self.rows[k], self.cols[k]
+        foot = self.footprint[r, c]
+        cand = near & (foot > 0) & (dist <= 1.5 * foot)
+        if surface_id is not None:
+            cand &= self.surface_id[r, c] == surface_id[:, None]
+        if normals is not None:
+            cand &= np.einsum("ikj,ij->ik", self.normals[r, c], normals) > 0.9
+        first = np.argmax(cand, axis=1)  # the nearest acceptable sample (candidates are sorted by distance)
+        pick = np.arange(n)
+        return cand[pick, first], r[pick, first], c[pick, first], foot[pick, first], near[:, 0]
+
     def locate(self, points: np.ndarray, surface_id: np.ndarray | None = None, normals: np.ndarray | None = None):
         """Continuous pixel coords ``(u, v)`` of ``points`` (n, 3) in this picture and a found mask.
 
@@ -132,22 +152,17 @@ class CoverageLocator:
         # on the other wall while samples of the point's own surface are just as close (the point was
         # then "not found", and the blend weights of a three-projector overlap summed to up to 1.27)
         bound = 1.5 * self.max_footprint if self.max_footprint > 0 else np.inf
+        sid = None if surface_id is None else np.asarray(surface_id)
+        nrm = normals if (normals is not None and self.normals is not None) else None
+        # the nearest sample first (most points take it), then the NEAREST_K nearest for the rest:
+        # the same pick as one NEAREST_K query (the nearest acceptable of them), at about half the cost
+        ok, r, c, foot, near = self._pick(points, sid, nrm, 1, bound)
+        again = np.flatnonzero(~ok & near)  # no sample within the bound: none of the NEAREST_K either
         kk = min(NEAREST_K, self.rows.size)
-        dist, k = self.tree.query(points, k=kk, distance_upper_bound=bound, workers=-1)
-        dist, k = dist.reshape(n, kk), k.reshape(n, kk)
-        near = np.isfinite(dist) & (k < self.rows.size)
-        k = np.where(near, k, 0)
-        r, c = self.rows[k], self.cols[k]
-        foot = self.footprint[r, c]
-        cand = near & (foot > 0) & (dist <= 1.5 * foot)
-        if surface_id is not None:
-            cand &= self.surface_id[r, c] == np.asarray(surface_id)[:, None]
-        if normals is not None and self.normals is not None:
-            cand &= np.einsum("ikj,ij->ik", self.normals[r, c], normals) > 0.9
-        first = np.argmax(cand, axis=1)  # the nearest acceptable sample (candidates are sorted by distance)
-        pick = np.arange(n)
-        ok = cand[pick, first]
-        r, c, foot = r[pick, first], c[pick, first], foot[pick, first]
+        if again.size and kk > 1:
+            ok2, r2, c2, f2, _ = self._pick(points[again], None if sid is None else sid[again],
+                                            None if nrm is None else nrm[again], kk, bound)
+            ok[again], r[again], c[again], foot[again] = ok2, r2, c2, f2
         # one Gauss-Newton step on S(q) + J (du, dv) = X
         ju, jv = self.du[r, c], self.dv[r, c]
         rel = points - self.world_position[r, c]
