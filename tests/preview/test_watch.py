@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 
+import numpy as np
 import pytest
 
 from toolkit.bake.plan import COUNTERS, reset_counters
@@ -36,6 +37,45 @@ def test_watch_rebakes_only_the_changed_projector(venues, tmp_path):
     assert COUNTERS["bake:left"] == 2 and COUNTERS["bake:centre"] == 1 and COUNTERS["bake:right"] == 1
     assert ups[2]["preview"].eye.tolist() == [0.5, -2.0, 1.7]
     assert any("re-baked: left" in m for m in logs)
+    # the intent from the eye is rendered again when the eye moves, not when a projector does
+    aud = [u["preview"].audience for u in ups]
+    if aud[1]["model"] == aud[0]["model"] and np.array_equal(aud[1]["world_from_view"], aud[0]["world_from_view"]):
+        assert aud[1]["direct"] is aud[0]["direct"]
+    assert aud[2]["direct"] is not aud[1]["direct"]
+
+
+def test_kept_state_gives_the_figures_of_a_fresh_preview(venues, tmp_path):
+    """``build_preview(keep=)`` as --watch calls it: a second preview of the same venue reuses the
+    audience view and its intent, and its figures and pictures are those of a preview built afresh."""
+    from toolkit.gl import gl_context
+    from toolkit.preview.pipeline import build_preview
+    from toolkit.venue import load_venue
+
+    venue = load_venue(venues.write(tmp_path, venues.repo("room-mapping", size=(48, 27))))
+    kw = dict(scale=1.0, view_size=(48, 48), surface_vertices=1500, bake_dir=tmp_path / "bake")
+    keep = {}
+    with gl_context() as ctx:
+        first = build_preview(venue, ctx=ctx, keep=keep, **kw)
+        again = build_preview(venue, ctx=ctx, keep=keep, **kw)
+        fresh = build_preview(venue, ctx=ctx, **kw)
+    assert again.audience["direct"] is first.audience["direct"]  # reused, not rendered again
+    # the rasterizer's float32 sums are not bit-reproducible from one render to the next: 1e-5
+    for key in ("direct", "sim_comp", "sim_raw", "err_comp"):
+        assert np.allclose(again.audience[key], fresh.audience[key], rtol=0, atol=1e-5), key
+    assert np.mean(again.audience["mask"] != fresh.audience["mask"]) < 0.002
+    assert _leaves(again.audience["errors"]) == pytest.approx(_leaves(fresh.audience["errors"]), rel=1e-4, abs=1e-6, nan_ok=True)
+    assert _leaves(again.table) == pytest.approx(_leaves(fresh.table), rel=1e-4, abs=1e-6, nan_ok=True)
+
+
+def _leaves(tree) -> list:
+    """The numbers of a nested dict / list, in order (None as nan)."""
+    if isinstance(tree, dict):
+        return [x for k in sorted(tree) for x in _leaves(tree[k])]
+    if isinstance(tree, (list, tuple)):
+        return [x for v in tree for x in _leaves(v)]
+    if tree is None:
+        return [float("nan")]
+    return [float(tree)] if isinstance(tree, (int, float)) else []
 
 
 @pytest.mark.slow

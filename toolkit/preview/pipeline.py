@@ -128,31 +128,54 @@ def _surface_samples(venue, target_vertices: int) -> SurfaceSamples:
     return SurfaceSamples(meshes, names, offsets, np.concatenate(pts), np.concatenate(nrm), np.concatenate(sid))
 
 
-def audience_view(maps, size=VIEW_SIZE, fov_deg: float | None = None):
+def _fov_needed(allv, fwd) -> float:
+    ang = np.degrees(np.arccos(np.clip(allv @ fwd, -1.0, 1.0)))
+    return float(np.clip(2.0 * np.percentile(ang, 99.5) + 10.0, 60.0, 180.0))
+
+
+def audience_view(maps, size=VIEW_SIZE, fov_deg: float | None = None, kept=None):
     """A wide-angle (equidistant fisheye) view from the eye towards what the projectors light.
 
     Its field of view is ``fov_deg``, or (None) just wide enough for the lit directions (99.5% of
     them, plus 10 degrees; 60 to 180). Returns ``(dirs_world (H, W, 3), valid, world_from_view, spec)``.
+    ``kept``: the last call's result (``--watch``): it is returned again while the lit directions
+    still fit in it and need no view more than 20 degrees narrower, so that successive previews of
+    an alignment frame the audience's view alike (and its intent, rendered once, is reused).
     """
     from toolkit.projection import perspective_map
     from toolkit.runtime.demo import _frame_towards
 
     lit = [pm.dirs[pm.valid] for pm in maps.projectors if pm.valid.any()]
     allv = np.concatenate(lit) if lit else np.array([[0.0, 0.0, 1.0]])
+    if kept is not None and fov_deg is None and kept[0].shape[:2] == tuple(size)[::-1]:
+        kept_fov = float(kept[3].split("fov=")[1])
+        need = _fov_needed(allv, kept[2][:, 2])
+        if kept_fov - 20.0 <= need <= kept_fov:
+            return kept
     fwd = allv.sum(axis=0)
     fwd = fwd / np.linalg.norm(fwd) if np.linalg.norm(fwd) > 1e-9 else np.array([0.0, 0.0, 1.0])
     if fov_deg is None:
-        ang = np.degrees(np.arccos(np.clip(allv @ fwd, -1.0, 1.0)))
-        fov_deg = float(np.clip(2.0 * np.percentile(ang, 99.5) + 10.0, 60.0, 180.0))
+        fov_deg = _fov_needed(allv, fwd)
     spec = f"fisheye:fov={fov_deg:.0f}"
     r = _frame_towards(fwd)
     d_view, valid = perspective_map(spec, tuple(size))
     return d_view @ r.T, valid, r, spec
 
 
+def _raster_render(ctx, dirs, valid, scene, eye):
+    """``Rasterizer.render`` of ``scene`` into the map ``(dirs, valid)`` (a new rasterizer, released after).
+
+    Not kept between the previews of a ``--watch``: after the PNG's VTK frames the GL calls of this
+    thread land in VTK's EGL context (moderngl's cannot be made current again from here), where a
+    kept rasterizer's buffers do not exist ("cannot map the buffer")."""
+    from toolkit.raster import Rasterizer
+
+    with Rasterizer(ctx, dirs, valid) as rast:
+        return rast.render(scene, eye)
+
+
 def _rasterize_frames(ctx, venue, maps, scene):
     """Content rasterized into each projector's viewer map: ``(raw, compensated)`` linear frames."""
-    from toolkit.raster import Rasterizer
     from toolkit.runtime.frames import compensate
 
     raw, comp, coverage = [], [], []
@@ -160,8 +183,7 @@ def _rasterize_frames(ctx, venue, maps, scene):
     for pm in maps.projectors:
         gamma = float(by[pm.name].brightness.gamma)
         if pm.valid.any():
-            with Rasterizer(ctx, pm.dirs, pm.valid) as rast:
-                res = rast.render(scene, maps.eye)
+            res = _raster_render(ctx, pm.dirs, pm.valid, scene, maps.eye)
             color = res.color
             coverage.append(np.asarray(res.coverage, dtype=np.float64))
         else:
@@ -206,7 +228,7 @@ def _errors(sim, direct, mask):
 def build_preview(venue, *, eye=None, content: str | None = None, effects: str | None = None,
                   scale: float = 0.25, bake_dir=None, view_size=VIEW_SIZE, view_fov_deg: float | None = None,
                   contrast: float | None = None, surface_vertices: int = SURFACE_VERTICES, ctx=None,
-                  bake_method: str = "auto", log=lambda s: None) -> Preview:
+                  bake_method: str = "auto", keep: dict | None = None, log=lambda s: None) -> Preview:
     """Compute a :class:`Preview` of ``venue`` (a loaded Venue).
 
     Parameters
@@ -220,6 +242,9 @@ def build_preview(venue, *, eye=None, content: str | None = None, effects: str |
     bake_method : "auto" (the GPU bake where the scene is analytic), "gl" or "numpy"
         (:func:`toolkit.bake.cache.bake_method`). With a ``bake_dir`` the cache files are written in
         the background, after the passes are in memory.
+    keep : dict, optional -- state kept from one preview to the next of a ``--watch``: the audience
+        view's framing while the light fits in it, and what depends only on it, the eye, the
+        geometry and the content (the intent rendered from the eye, the ray cast from the eye).
     """
     from toolkit.raster import load_scene
     from toolkit.runtime.session import resolve_scene_spec
@@ -236,31 +261,42 @@ def build_preview(venue, *, eye=None, content: str | None = None, effects: str |
     if not (0 < scale <= 1):
         raise InputError(f"--scale {scale!r} (allowed: 0 < scale <= 1)")
     vs = scaled_venue(v, scale) if scale != 1.0 else v
-    scene = load_scene(resolve_scene_spec(v, content))
+    scene_spec = resolve_scene_spec(v, content)
+    scene = load_scene(scene_spec)
 
-    from toolkit.gl import gl_context, renderer_string
+    from toolkit.gl import gl_context
 
     own_ctx = ctx is None
     cm = gl_context() if own_ctx else None
     if own_ctx:
         ctx = cm.__enter__()
     try:
-        return _build(v, vs, active, eye, scene, scale, bake_dir, view_size, view_fov_deg, contrast,
-                      surface_vertices, ctx, bake_method, log, timings, t0)
+        return _build(v, vs, active, eye, scene, _scene_key(scene_spec), scale, bake_dir, view_size, view_fov_deg,
+                      contrast, surface_vertices, ctx, bake_method, keep, log, timings, t0)
     finally:
         if own_ctx:
             cm.__exit__(None, None, None)
 
 
-def _build(v, vs, active, eye, scene, scale, bake_dir, view_size, view_fov_deg, contrast, surface_vertices, ctx,
-           bake_method, log, timings, t0) -> Preview:
+def _scene_key(spec: str):
+    """What identifies a content scene between previews: its spec, and for a file its size and time."""
+    import os
+
+    try:
+        st = os.stat(spec)
+        return (spec, st.st_size, st.st_mtime_ns)
+    except OSError:
+        return (spec,)
+
+
+def _build(v, vs, active, eye, scene, scene_key, scale, bake_dir, view_size, view_fov_deg, contrast,
+           surface_vertices, ctx, bake_method, keep, log, timings, t0) -> Preview:
     from toolkit.bake.cache import bake_venue
     from toolkit.bake.raycast import trace
     from toolkit.bake.scene import build_trace_scene
     from toolkit.gl import renderer_string
     from toolkit.maps.blend import CoverageLocator
     from toolkit.maps.compute import compute_maps
-    from toolkit.raster import Rasterizer
 
     t = time.perf_counter()
     tmp = None
@@ -284,12 +320,21 @@ def _build(v, vs, active, eye, scene, scale, bake_dir, view_size, view_fov_deg, 
     t = time.perf_counter()
     frames_raw, frames_comp, _ = _rasterize_frames(ctx, vs, maps, scene)
     timings["frames_s"] = time.perf_counter() - t
-    view_dirs, view_valid, r_view, view_model = audience_view(maps, tuple(view_size), view_fov_deg)
+    view = audience_view(maps, tuple(view_size), view_fov_deg, kept=None if keep is None else keep.get("view"))
+    view_dirs, view_valid, r_view, view_model = view
     t = time.perf_counter()
-    with Rasterizer(ctx, view_dirs.astype(np.float32), view_valid) as rast:
-        direct_res = rast.render(scene, eye)
-    direct = np.clip(np.asarray(direct_res.color, dtype=np.float64), 0.0, 1.0)
-    direct_cov = np.asarray(direct_res.coverage, dtype=np.float64)
+    from toolkit.bake.cache import geometry_hash
+
+    # what depends on the audience view, the eye and the content (and the geometry) only
+    view_key = (view_model, r_view.tobytes(), view_valid.shape, eye.tobytes(), scene_key, geometry_hash(v))
+    kept_view = keep.get("view_work") if keep is not None else None
+    if kept_view is not None and kept_view["key"] == view_key:
+        direct, direct_cov, tr = kept_view["direct"], kept_view["direct_cov"], kept_view["trace"]
+    else:
+        direct_res = _raster_render(ctx, view_dirs.astype(np.float32), view_valid, scene, eye)
+        direct = np.clip(np.asarray(direct_res.color, dtype=np.float64), 0.0, 1.0)
+        direct_cov = np.asarray(direct_res.coverage, dtype=np.float64)
+        tr = None
     timings["direct_s"] = time.perf_counter() - t
 
     t = time.perf_counter()
@@ -304,10 +349,11 @@ def _build(v, vs, active, eye, scene, scale, bake_dir, view_size, view_fov_deg, 
     t = time.perf_counter()
     ss = surface_samples(v, surface_vertices)
     located = L.locate_all(locators, ss.points, ss.surface_id, ss.normals)
-    light_comp, count = L.light_at(active, lights, bakes, located, frames_comp, contrast=contrast)
-    light_raw, _ = L.light_at(active, lights, bakes, located, frames_raw, contrast=contrast)
-    white_raw, _ = L.light_at(active, lights, bakes, located, [None] * len(bakes), contrast=contrast)
-    white_comp, _ = L.light_at(active, lights, bakes, located, gains, contrast=contrast)
+    pts = L.lit_points(active, lights, bakes, located)  # taps and full-white gain once, for the four lights
+    light_comp, count = L.light_at(active, lights, bakes, located, frames_comp, contrast=contrast, points=pts)
+    light_raw, _ = L.light_at(active, lights, bakes, located, frames_raw, contrast=contrast, points=pts)
+    white_raw, _ = L.light_at(active, lights, bakes, located, [None] * len(bakes), contrast=contrast, points=pts)
+    white_comp, _ = L.light_at(active, lights, bakes, located, gains, contrast=contrast, points=pts)
     surface = {"light_comp": light_comp, "light_raw": light_raw, "white_raw": white_raw[:, 0],
                "white_comp": white_comp[:, 0], "count": count, "located": located}
     surface.update(_surface_quality(quality, maps, located, len(ss.points)))
@@ -319,13 +365,18 @@ def _build(v, vs, active, eye, scene, scale, bake_dir, view_size, view_fov_deg, 
     h, w = view_valid.shape
     d = view_dirs.reshape(-1, 3)
     ok = view_valid.reshape(-1)
-    tr = trace(build_trace_scene(v, with_mirrors=False), np.broadcast_to(eye, d.shape),
-               np.where(ok[:, None], d, [0.0, 0.0, 1.0]), max_bounces=0, valid=ok)
+    if tr is None:
+        tr = trace(build_trace_scene(v, with_mirrors=False), np.broadcast_to(eye, d.shape),
+                   np.where(ok[:, None], d, [0.0, 0.0, 1.0]), max_bounces=0, valid=ok)
+        if keep is not None:
+            keep["view"] = view
+            keep["view_work"] = {"key": view_key, "direct": direct, "direct_cov": direct_cov, "trace": tr}
     hit = tr.surface_index >= 0
     loc_view = L.locate_all(locators, tr.position[hit], tr.surface_index[hit], tr.normal[hit])
     sims = {}
+    pts_view = L.lit_points(active, lights, bakes, loc_view)
     for key, pics in (("comp", frames_comp), ("raw", frames_raw)):
-        lux, cnt = L.light_at(active, lights, bakes, loc_view, pics, contrast=contrast)
+        lux, cnt = L.light_at(active, lights, bakes, loc_view, pics, contrast=contrast, points=pts_view)
         img = np.zeros((h * w, 3))
         img[hit] = lux
         sims[key] = img.reshape(h, w, 3)

@@ -21,17 +21,18 @@ def run_preview(venue, *, output, eye=None, content=None, effects=None, diff=Non
                 contrast=None, html=None, interactive=False, log=print, png=True, keep=None, **build_kw) -> dict:
     """Build the preview, print its plan-independent figures, write the outputs; ``build_kw`` go to
     :func:`toolkit.preview.pipeline.build_preview` (``view_size``, ``surface_vertices``, ``ctx``, ...).
-    ``keep`` holds the PNG's 3D scene between calls (see :func:`toolkit.preview.report.write_png`).
+    ``keep`` holds state between calls of one ``--watch``: the PNG's 3D scene (see
+    :func:`toolkit.preview.report.write_png`) and the build's (``build_preview(keep=)``).
     The result's ``timings_s`` has the seconds of the outputs (``png_s``, ``json_s``, ``html_s``)."""
     import time
     from toolkit.preview.pipeline import build_preview
     from toolkit.preview.report import print_table, write_png, write_summary
 
-    def build(spec):
+    def build(spec, kept=None):
         return build_preview(venue, eye=eye, content=content, effects=spec, scale=scale, bake_dir=bake_dir,
-                             contrast=contrast, log=log, **build_kw)
+                             contrast=contrast, log=log, keep=kept, **build_kw)
 
-    prev = build(effects)
+    prev = build(effects, keep)
     for w in prev.warnings:
         log(f"warning: {w}")
     print_table(prev, echo=log)
