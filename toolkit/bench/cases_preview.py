@@ -157,17 +157,22 @@ def watch_updates(cfg) -> dict:
         })
     notes = []
     for r in rows:
+        met = r["median ms"] <= 1000.0
         if r["simulated at"].startswith("1920x1080"):
-            met = r["median ms"] <= 1000.0
             notes.append(f"Target (1 s from save to updated preview at 1920x1080): {'met' if met else 'NOT met'} - "
                          f"median {r['median ms']:.0f} ms on this shared 2-core VM with llvmpipe. Where it goes: "
                          f"{r['of which (median run, ms)']}.")
+        else:
+            notes.append(f"At {r['simulated at']} (the preview's default scale): {'within' if met else 'over'} 1 s - "
+                         f"median {r['median ms']:.0f} ms, of which {r['of which (median run, ms)']}.")
     return {"id": "preview", "title": "vstk preview --watch: from a saved pose edit to the updated preview (mirror dome)",
             "notes": notes,
             "intro": ("A real `watch_venue` on a copy of the mirror dome: after each update the projector's position is "
                       "saved 1 mm further, so it alone re-bakes (on the GPU: analytic dome and sphere mirror), then the "
-                      "maps, the content into the projector, the light on the surface samples, the audience's view, "
-                      "the quality table and the PNG (12 panels, its 3D scene and figure updated in place) and JSON. "
+                      "maps, the content into the projector, the light on the surface samples, the audience's view "
+                      "(its framing, its intent from the eye and its ray cast kept while the light fits in it), "
+                      "the quality table and the PNG (12 panels: the 3D scene updated in place, 11 VTK shots "
+                      "without MSAA, composed with Pillow) and JSON. "
                       "The cache files are written on a thread, after the update. The issue's target is 1 s from save "
                       f"to updated preview at 1920x1080. Load average at the start: {load0} on {os.cpu_count()} cores."),
             "columns": ["update", "simulated at", "median ms", "min–max", "runs", "first update ms",
