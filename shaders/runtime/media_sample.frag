@@ -21,6 +21,10 @@
 // the same arithmetic as compensate.frag on the colour texture this pass writes otherwise; gain at
 // unit 0): it writes the two colour attachments of a CompensationPass slot (linear, signal), so the
 // colour never goes through a texture.
+// For a viewer that holds still the pixel's (s, t, valid) and footprint do not change from one video
+// frame to the next: ST_OUTPUT writes them (two RGBA32F attachments: (s, t, valid, 0), (gx, gy)) and
+// ST_INPUT reads them back (units 5, 6) instead of decoding the world map and projecting: the same
+// values, so the same bytes (tested), at a texel fetch each instead of ~8 ms a 1280x720 frame.
 #extension GL_ARB_derivative_control : require
 #include "projection/models.glsl"
 #include "maps/viewer.glsl"
@@ -33,7 +37,10 @@ uniform int u_model;
 uniform vec4 u_p[4];
 #endif
 
-#ifdef COMPENSATE
+#if defined(ST_OUTPUT)
+layout(location = 0) out vec4 o_st;
+layout(location = 1) out vec4 o_grad;
+#elif defined(COMPENSATE)
 #include "runtime/compensate.glsl"
 layout(binding = 0) uniform sampler2D t_gain;
 #ifdef SIGNAL_ONLY
@@ -45,6 +52,10 @@ layout(location = 1) out vec4 o_signal;
 #endif
 #else
 layout(location = 0) out vec4 o_out;
+#endif
+#ifdef ST_INPUT
+layout(binding = 5) uniform sampler2D u_st;
+layout(binding = 6) uniform sampler2D u_grad;
 #endif
 
 #ifdef WORLD_INPUT
@@ -107,15 +118,26 @@ vec3 media_colour(vec2 st, vec2 gx, vec2 gy) {
 }
 
 void main() {
-    vec3 r = st_of_pixel(ivec2(gl_FragCoord.xy));
+    ivec2 q = ivec2(gl_FragCoord.xy);
+#ifdef ST_INPUT
+    vec3 r = texelFetch(u_st, q, 0).xyz;
+    vec4 g = texelFetch(u_grad, q, 0);
+    vec2 gx = g.xy, gy = g.zw;
+#else
+    vec3 r = st_of_pixel(q);
     vec3 dx = dFdxFine(r), dy = dFdyFine(r);
     vec2 gx = dx.z == 0.0 ? wrap(dx.xy) : vec2(0.0);
     vec2 gy = dy.z == 0.0 ? wrap(dy.xy) : vec2(0.0);
+#endif
+#ifdef ST_OUTPUT
+    o_st = vec4(r, 0.0);
+    o_grad = vec4(gx, gy);
+#else
     vec4 o = r.z > 0.5 ? vec4(media_colour(r.xy, gx, gy), 1.0) : vec4(0.0);
 #ifdef COMPENSATE
-    ivec2 q = ivec2(gl_FragCoord.xy);
     vstk_compensate(o, texelFetch(t_gain, q, 0).x, uvec2(q), o_linear, o_signal);
 #else
     o_out = o;
+#endif
 #endif
 }

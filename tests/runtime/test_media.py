@@ -225,6 +225,19 @@ def test_media_on_the_gpu_path_gives_the_numpy_path_frames(gl_ctx, small_venue, 
                 one = mc.render_projector(world, eye, comp, name, dither_frame=5).to_numpy()
                 for k in ("linear", "coverage", "codes"):
                     np.testing.assert_array_equal(one[k], two[k])
+                # the viewer holds still: the second frame writes the kept (s, t) and footprint, the
+                # third reads them; both the same bytes as the one-pass frame
+                kept = [mc.render_projector(world, eye, comp, name, dither_frame=5).to_numpy() for _ in range(2)]
+                assert mc._per[name].get("st_at") is not None
+                for frame in kept:
+                    for k in ("linear", "coverage", "codes"):
+                        np.testing.assert_array_equal(frame[k], one[k])
+                # it moves: the one-pass path again, for the new eye
+                moved = mc.render_projector(world, eye + [0.02, 0.0, 0.0], comp, name, dither_frame=5).to_numpy()
+                twin = comp.run(mc.sample_world(world, eye + [0.02, 0.0, 0.0], name), name, dither_frame=5).to_numpy()
+                assert not np.array_equal(moved["codes"], one["codes"])
+                for k in ("linear", "coverage", "codes"):
+                    np.testing.assert_array_equal(moved[k], twin[k])
             for (_, g), (_, r) in zip(gpu, ref):
                 sig = g
                 assert sig.shape == r.shape and np.isfinite(sig).all()

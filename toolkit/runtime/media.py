@@ -313,11 +313,12 @@ class MediaContent:
         prog = self._ctx.program(vertex_shader=shader_source("maps/viewer_spans.vert"),
                                  fragment_shader=shader_source("runtime/media_sample.frag",
                                                                {**self._program_defines, **extra}))
-        prog["u_media_from_world"].write(self.media_from_world.T.astype(np.float32).tobytes())
+        if "u_media_from_world" in prog:  # not in an ST_INPUT program
+            prog["u_media_from_world"].write(self.media_from_world.T.astype(np.float32).tobytes())
         for key, value in (("u_wrap_s", self.wrap_s), ("u_srgb", self._srgb)):
             if key in prog:  # a uniform the compiler found unused is absent
                 prog[key].value = value
-        if self.video is not None and self.video.planes:
+        if self.video is not None and self.video.planes and "u_yuv_matrix" in prog:  # not in an ST_OUTPUT one
             mat, off = yuv_to_rgb(self.video.colorspace, self.video.color_range)
             prog["u_yuv_matrix"].write(mat.T.astype(np.float32).tobytes())  # column-major
             prog["u_yuv_offset"].value = tuple(float(x) for x in off)
@@ -398,34 +399,77 @@ class MediaContent:
         prog["u_eye"].value = tuple(float(x) for x in world.eye_rel(eye))
         prog["u_use_normal"].value = world.normals is not None
 
-    def _compensating_program(self, comp):
-        """The world-input pass compiled with ``comp``'s compensation (COMPENSATE and comp.defines())."""
-        key = tuple(sorted(comp.defines().items()))
+    def _compensating_program(self, comp, st_input: bool = False):
+        """The world-input pass compiled with ``comp``'s compensation (COMPENSATE and comp.defines()),
+        or with ``st_input`` the pass that reads the kept (s, t) and footprint instead (ST_INPUT)."""
+        key = tuple(sorted(comp.defines().items())) + (st_input,)
         prog = self._comp_progs.get(key)
         if prog is None:
-            prog = self._comp_progs[key] = self._program({"WORLD_INPUT": 1, "COMPENSATE": 1, **comp.defines()})
+            extra = {"ST_INPUT": 1} if st_input else {"WORLD_INPUT": 1}
+            prog = self._comp_progs[key] = self._program({**extra, "COMPENSATE": 1, **comp.defines()})
         return prog
+
+    def _spans_vao(self, per, comp, prog):
+        """``comp``'s spans (its validity) as a vertex array of ``prog``, kept per projector."""
+        vaos = per.setdefault("comp_vaos", {})
+        if per.get("comp_of") != id(comp):
+            for vao in vaos.values():
+                vao.release()
+            vaos.clear()
+            per["comp_of"] = id(comp)
+        if id(prog) not in vaos:
+            vaos[id(prog)] = comp.spans.vertex_array(prog)
+        return vaos[id(prog)]
+
+    def _st_pass(self, per, world, eye, comp) -> None:
+        """Write the projector's (s, t, valid) and footprint for the viewer at ``eye`` (ST_OUTPUT) over
+        ``comp``'s spans, the pixels its compensating pass draws."""
+        import moderngl
+
+        if per.get("st_fbo") is None:
+            h, w = world.shape
+            per["st"], per["grad"] = (self._ctx.texture((w, h), 4, dtype="f4") for _ in range(2))
+            for t in (per["st"], per["grad"]):
+                t.filter = (moderngl.NEAREST, moderngl.NEAREST)
+            per["st_fbo"] = self._ctx.framebuffer([per["st"], per["grad"]])
+        if getattr(self, "prog_st", None) is None:
+            self.prog_st = self._program({"WORLD_INPUT": 1, "ST_OUTPUT": 1})
+        self._set_eye(self.prog_st, world, eye)
+        per["world"].use(2)
+        comp.spans.draw(self._spans_vao(per, comp, self.prog_st), per["st_fbo"])
 
     def render_projector(self, world, eye, comp, name: str = "_", dither_frame: int | None = None):
         """One projector's media frame for a viewer at ``eye``, compensated in the same fragment pass by
         ``comp`` (its :class:`toolkit.runtime.gpu_frames.CompensationPass`: gain, gamma, dither, slot):
         a :class:`~toolkit.runtime.gpu_frames.GPUFrame`. The same bytes as
-        ``comp.run(self.sample_world(world, eye, name))`` (tested), without the colour texture between."""
+        ``comp.run(self.sample_world(world, eye, name))`` (tested), without the colour texture between.
+
+        When the viewer holds still (this frame's eye is the last frame's), the pixels' media coordinates
+        and footprints are written once (:meth:`_st_pass`) and every later frame for that eye reads them
+        instead of forming them again from the world map (the same bytes; a tracked, moving viewer
+        keeps the one-pass path)."""
         per = self._gpu(name, world.shape, world)
-        prog = self._compensating_program(comp)
-        self._set_eye(prog, world, eye)
-        key = (id(comp), id(prog))
-        if per.get("comp_of") != key:  # the pass's spans (its validity), as a vertex array of this program
-            if per.get("comp_vao") is not None:
-                per["comp_vao"].release()
-            per["comp_vao"], per["comp_of"] = comp.spans.vertex_array(prog), key
-        per["world"].use(2)
+        at = (id(comp), tuple(float(x) for x in world.eye_rel(eye)))
+        still = per.get("st_at") == at
+        if not still and per.get("last_at") == at:
+            self._st_pass(per, world, eye, comp)
+            per["st_at"] = at
+            still = True
+        per["last_at"] = at
+        prog = self._compensating_program(comp, st_input=still)
+        if still:
+            per["st"].use(5)
+            per["grad"].use(6)
+        else:
+            self._set_eye(prog, world, eye)
+            per["world"].use(2)
+        vao = self._spans_vao(per, comp, prog)
         if self.tex is not None:
             self.tex.use(3)
         else:
             for k, t in enumerate(self._planes):
                 t.use(3 + k)
-        return comp.run_program(prog, per["comp_vao"], name, dither_frame=dither_frame)
+        return comp.run_program(prog, vao, name, dither_frame=dither_frame)
 
     def update(self, t_s: float) -> None:
         if self.video is not None:
@@ -476,7 +520,9 @@ class MediaContent:
 
     @staticmethod
     def _release_per(per) -> None:
-        for k in ("vao", "comp_vao", "fbo", "res", "dirs", "world", "spans"):
+        for vao in per.get("comp_vaos", {}).values():
+            vao.release()
+        for k in ("vao", "fbo", "res", "dirs", "world", "spans", "st_fbo", "st", "grad"):
             if per.get(k) is not None:
                 per[k].release()
 
@@ -489,9 +535,9 @@ class MediaContent:
         for t in self._textures():
             t.release()
         self.tex, self._planes = None, []
-        progs = [getattr(self, "prog_dirs", None), getattr(self, "prog_world", None)]
+        progs = [getattr(self, "prog_dirs", None), getattr(self, "prog_world", None), getattr(self, "prog_st", None)]
         for prog in progs + list(getattr(self, "_comp_progs", {}).values()):
             if prog is not None:
                 prog.release()
-        self.prog_dirs = self.prog_world = None
+        self.prog_dirs = self.prog_world = self.prog_st = None
         self._comp_progs = {}
