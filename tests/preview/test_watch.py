@@ -58,7 +58,12 @@ def test_kept_state_gives_the_figures_of_a_fresh_preview(venues, tmp_path):
         first = build_preview(venue, ctx=ctx, keep=keep, **kw)
         again = build_preview(venue, ctx=ctx, keep=keep, **kw)
         fresh = build_preview(venue, ctx=ctx, **kw)
+        obj = tmp_path / "tri.obj"  # other content, the same view: the intent is rendered again
+        obj.write_text("v 0.5 2.0 1.0\nv 1.5 2.0 1.0\nv 1.0 2.0 2.0\nf 1 2 3\n")
+        other = build_preview(venue, ctx=ctx, keep=keep, content=str(obj), **kw)
     assert again.audience["direct"] is first.audience["direct"]  # reused, not rendered again
+    assert other.audience["model"] == first.audience["model"] and other.audience["direct"] is not first.audience["direct"]
+    assert not np.array_equal(other.audience["direct"], first.audience["direct"])
     # the rasterizer's float32 sums are not bit-reproducible from one render to the next: 1e-5
     for key in ("direct", "sim_comp", "sim_raw", "err_comp"):
         assert np.allclose(again.audience[key], fresh.audience[key], rtol=0, atol=1e-5), key

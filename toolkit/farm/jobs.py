@@ -15,39 +15,12 @@ from typing import Callable
 import numpy as np
 
 from toolkit.errors import InputError
+from toolkit.raster.scene import scene_hash  # noqa: F401 (the farm's manifests; re-exported)
 from toolkit.raster.steps import DEFAULT_STEP, DEFAULT_TILE
 from toolkit.farm.sequence import ViewerPath, check_fps, check_range_in_content, parse_frame_range, read_viewer_path
 from toolkit.farm.worker import SequenceJob
 
 FORMATS = {"png": (".png",), "exr": (".exr",), "png+exr": (".png", ".exr")}
-
-
-def scene_hash(scene) -> str:
-    """SHA-256 of everything the renderer reads from a scene (arrays by dtype, shape and bytes)."""
-    h = hashlib.sha256()
-
-    def feed(x) -> None:
-        if isinstance(x, np.ndarray):
-            h.update(f"nd{x.dtype.str}{x.shape}".encode())
-            h.update(np.ascontiguousarray(x).tobytes())
-        elif dataclasses.is_dataclass(x) and not isinstance(x, type):
-            h.update(type(x).__name__.encode())
-            for f in dataclasses.fields(x):
-                h.update(f.name.encode())
-                feed(getattr(x, f.name))
-        elif isinstance(x, dict):
-            for k in sorted(x, key=str):
-                h.update(repr(k).encode())
-                feed(x[k])
-        elif isinstance(x, (list, tuple)):
-            h.update(f"seq{len(x)}".encode())
-            for v in x:
-                feed(v)
-        else:
-            h.update(repr(x).encode())
-
-    feed(scene)
-    return h.hexdigest()
 
 
 def venue_hash(venue) -> str:

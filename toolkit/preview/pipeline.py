@@ -165,9 +165,10 @@ def audience_view(maps, size=VIEW_SIZE, fov_deg: float | None = None, kept=None)
 def _raster_render(ctx, dirs, valid, scene, eye):
     """``Rasterizer.render`` of ``scene`` into the map ``(dirs, valid)`` (a new rasterizer, released after).
 
-    Not kept between the previews of a ``--watch``: after the PNG's VTK frames the GL calls of this
-    thread land in VTK's EGL context (moderngl's cannot be made current again from here), where a
-    kept rasterizer's buffers do not exist ("cannot map the buffer")."""
+    Not kept between the previews of a ``--watch``: after the PNG's VTK frames VTK's EGL context is
+    the thread's current one (glcontext's make-current did not change that, measured with
+    eglGetCurrentContext), so a rasterizer made before them could not read its buffers after
+    ("cannot map the buffer")."""
     from toolkit.raster import Rasterizer
 
     with Rasterizer(ctx, dirs, valid) as rast:
@@ -247,6 +248,7 @@ def build_preview(venue, *, eye=None, content: str | None = None, effects: str |
         geometry and the content (the intent rendered from the eye, the ray cast from the eye).
     """
     from toolkit.raster import load_scene
+    from toolkit.raster.scene import scene_hash
     from toolkit.runtime.session import resolve_scene_spec
     from toolkit.venue.resize import scaled_venue
 
@@ -261,8 +263,7 @@ def build_preview(venue, *, eye=None, content: str | None = None, effects: str |
     if not (0 < scale <= 1):
         raise InputError(f"--scale {scale!r} (allowed: 0 < scale <= 1)")
     vs = scaled_venue(v, scale) if scale != 1.0 else v
-    scene_spec = resolve_scene_spec(v, content)
-    scene = load_scene(scene_spec)
+    scene = load_scene(resolve_scene_spec(v, content))
 
     from toolkit.gl import gl_context
 
@@ -271,22 +272,11 @@ def build_preview(venue, *, eye=None, content: str | None = None, effects: str |
     if own_ctx:
         ctx = cm.__enter__()
     try:
-        return _build(v, vs, active, eye, scene, _scene_key(scene_spec), scale, bake_dir, view_size, view_fov_deg,
+        return _build(v, vs, active, eye, scene, scene_hash(scene), scale, bake_dir, view_size, view_fov_deg,
                       contrast, surface_vertices, ctx, bake_method, keep, log, timings, t0)
     finally:
         if own_ctx:
             cm.__exit__(None, None, None)
-
-
-def _scene_key(spec: str):
-    """What identifies a content scene between previews: its spec, and for a file its size and time."""
-    import os
-
-    try:
-        st = os.stat(spec)
-        return (spec, st.st_size, st.st_mtime_ns)
-    except OSError:
-        return (spec,)
 
 
 def _build(v, vs, active, eye, scene, scene_key, scale, bake_dir, view_size, view_fov_deg, contrast,
@@ -325,7 +315,7 @@ def _build(v, vs, active, eye, scene, scene_key, scale, bake_dir, view_size, vie
     t = time.perf_counter()
     from toolkit.bake.cache import geometry_hash
 
-    # what depends on the audience view, the eye and the content (and the geometry) only
+    # what depends on the audience view, the eye and the content (every array the renderer reads) only
     view_key = (view_model, r_view.tobytes(), view_valid.shape, eye.tobytes(), scene_key, geometry_hash(v))
     kept_view = keep.get("view_work") if keep is not None else None
     if kept_view is not None and kept_view["key"] == view_key:

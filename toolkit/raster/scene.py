@@ -8,6 +8,7 @@ demo scene of :mod:`toolkit.raster.demo_scene`.
 from __future__ import annotations
 
 import dataclasses
+import hashlib
 from pathlib import Path
 
 import numpy as np
@@ -318,3 +319,31 @@ def _load_trimesh(base_dir: Path, rel: str, shown: str):
         if shown == rel:
             raise
         raise MeshFileError(f"{shown}: {exc}", allowed=exc.allowed) from None
+
+
+def scene_hash(scene) -> str:
+    """SHA-256 of everything the renderer reads from a scene (arrays by dtype, shape and bytes)."""
+    h = hashlib.sha256()
+
+    def feed(x) -> None:
+        if isinstance(x, np.ndarray):
+            h.update(f"nd{x.dtype.str}{x.shape}".encode())
+            h.update(np.ascontiguousarray(x).tobytes())
+        elif dataclasses.is_dataclass(x) and not isinstance(x, type):
+            h.update(type(x).__name__.encode())
+            for f in dataclasses.fields(x):
+                h.update(f.name.encode())
+                feed(getattr(x, f.name))
+        elif isinstance(x, dict):
+            for k in sorted(x, key=str):
+                h.update(repr(k).encode())
+                feed(x[k])
+        elif isinstance(x, (list, tuple)):
+            h.update(f"seq{len(x)}".encode())
+            for v in x:
+                feed(v)
+        else:
+            h.update(repr(x).encode())
+
+    feed(scene)
+    return h.hexdigest()
