@@ -24,6 +24,9 @@ LAYERS = {
     "blend": "largest blend weight",
     "illuminance": "illuminance of full white, compensation off (lux or relative)",
 }
+#: the quality maps' scalar bar titles (short: a bar sits at the picture's right edge)
+BAR_TITLES = {"px_per_deg": "px/deg", "px_per_m": "px/m", "stretch": "stretch", "overlap": "projectors",
+              "incidence_deg": "incidence deg", "blend": "blend", "illuminance": "illuminance"}
 PROJECTOR_COLOURS = ["#ff7f0e", "#1f77b4", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2", "#17becf"]
 
 
@@ -296,12 +299,13 @@ class Scene3D:
         first = layer not in self.bars
         actor = pl.add_mesh(poly, scalars=layer, cmap="viridis" if layer != "incidence_deg" else "magma",
                             clim=_clim(layer, vals), culling="back", lighting=False, show_scalar_bar=first,
-                            scalar_bar_args={"title": layer, "color": "white", "vertical": True,
-                                             "position_x": 0.86, "position_y": 0.1, "height": 0.8, "width": 0.06,
+                            scalar_bar_args={"title": BAR_TITLES.get(layer, layer), "color": "white", "vertical": True,
+                                             "position_x": 0.83, "position_y": 0.1, "height": 0.8, "width": 0.06,
+                                             "fmt": "%.4g", "title_font_size": 16, "label_font_size": 14,
                                              "render": False},
                             name=name, render=False)
         if first:
-            self.bars[layer] = pl.scalar_bars[layer]
+            self.bars[layer] = pl.scalar_bars[BAR_TITLES.get(layer, layer)]
         return actor
 
     def show_layer(self, layer: str) -> None:
