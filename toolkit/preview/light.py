@@ -73,11 +73,31 @@ def remap_lit(img: np.ndarray, lit: np.ndarray, u, v) -> np.ndarray:
     return sample_lit(lit_taps(lit, u, v), img)
 
 
-def picture_solid_angle(projector, active, size) -> float:
-    """Solid angle (sr) of a projector's picture at ``size`` (the sum of its pixels' solid angles)."""
-    from toolkit.bake.rays import lens_rays
+_OMEGA: dict = {}  # solid angles by lens, size and lens effects: a pose edit (--watch) reuses them
 
-    rays = lens_rays(projector.lens, tuple(size), set(active))
+
+def picture_solid_angle(projector, active, size) -> float:
+    """Solid angle (sr) of a projector's picture at ``size`` (the sum of its pixels' solid angles).
+
+    It depends on the lens, the size and the lens effects only (not the pose): memoized on them
+    (0.6-0.7 s a 1920x1080 projector otherwise, on every --watch save)."""
+    import json
+
+    lens = projector.lens
+    dump = lens.model_dump(mode="json") if hasattr(lens, "model_dump") else repr(lens)
+    key = json.dumps([dump, [int(x) for x in size], sorted(set(active) & {"lens_distortion", "npp"})],
+                     sort_keys=True, default=repr)
+    if key not in _OMEGA:
+        if len(_OMEGA) > 64:
+            _OMEGA.clear()
+        _OMEGA[key] = _picture_solid_angle(lens, size, active)
+    return _OMEGA[key]
+
+
+def _picture_solid_angle(lens, size, active) -> float:
+    from toolkit.bake.rays import cached_lens_rays
+
+    rays = cached_lens_rays(lens, tuple(int(x) for x in size), set(active))
     d, ok = rays.dirs, rays.valid
     gu = np.gradient(d, axis=1)
     gv = np.gradient(d, axis=0)
