@@ -402,12 +402,16 @@ class MediaContent:
     def _compensating_program(self, comp, st_input: bool = False):
         """The world-input pass compiled with ``comp``'s compensation (COMPENSATE and comp.defines()),
         or with ``st_input`` the pass that reads the kept (s, t) and footprint instead (ST_INPUT)."""
-        key = tuple(sorted(comp.defines().items())) + (st_input,)
-        prog = self._comp_progs.get(key)
-        if prog is None:
-            extra = {"ST_INPUT": 1} if st_input else {"WORLD_INPUT": 1}
-            prog = self._comp_progs[key] = self._program({**extra, "COMPENSATE": 1, **comp.defines()})
-        return prog
+        base = tuple(sorted(comp.defines().items()))
+        if (base, st_input) not in self._comp_progs:
+            # both variants (and the ST_OUTPUT pass) at once, on the first frame: a still viewer's
+            # second frame must not stall the show on a shader compile
+            for st in (False, True):
+                extra = {"ST_INPUT": 1} if st else {"WORLD_INPUT": 1}
+                self._comp_progs[(base, st)] = self._program({**extra, "COMPENSATE": 1, **comp.defines()})
+            if getattr(self, "prog_st", None) is None:
+                self.prog_st = self._program({"WORLD_INPUT": 1, "ST_OUTPUT": 1})
+        return self._comp_progs[(base, st_input)]
 
     def _spans_vao(self, per, comp, prog):
         """``comp``'s spans (its validity) as a vertex array of ``prog``, kept per projector."""
@@ -432,8 +436,7 @@ class MediaContent:
             for t in (per["st"], per["grad"]):
                 t.filter = (moderngl.NEAREST, moderngl.NEAREST)
             per["st_fbo"] = self._ctx.framebuffer([per["st"], per["grad"]])
-        if getattr(self, "prog_st", None) is None:
-            self.prog_st = self._program({"WORLD_INPUT": 1, "ST_OUTPUT": 1})
+        self._compensating_program(comp)  # compiles prog_st with it
         self._set_eye(self.prog_st, world, eye)
         per["world"].use(2)
         comp.spans.draw(self._spans_vao(per, comp, self.prog_st), per["st_fbo"])
