@@ -225,17 +225,23 @@ _LENS_CACHE: "OrderedDict[str, LensRays]" = OrderedDict()
 LENS_CACHE_SIZE = 2  # entries (a 1920x1080 lens holds ~110 MB)
 
 
+def lens_key(lens, size: tuple[int, int], effects) -> str:
+    """What a lens's rays depend on, as a string: the lens spec, the size and the lens effects
+    (``lens_distortion``, ``npp``) among ``effects``; not the pose."""
+    import json
+
+    dump = lens.model_dump(mode="json") if hasattr(lens, "model_dump") else repr(lens)
+    return json.dumps([dump, list(_size(size)), sorted(set(effects) & {"lens_distortion", "npp"})], sort_keys=True,
+                      default=repr)
+
+
 def cached_lens_rays(lens, size: tuple[int, int], effects=frozenset(("lens_distortion", "npp"))) -> LensRays:
     """:func:`lens_rays`, memoized on the lens spec, the size and the lens effects (read-only arrays).
 
     The rays live in the projector frame, so a pose edit (the alignment loop) reuses them; any edit of
     the lens itself is a new key.
     """
-    import json
-
-    dump = lens.model_dump(mode="json") if hasattr(lens, "model_dump") else repr(lens)
-    key = json.dumps([dump, list(_size(size)), sorted(set(effects) & {"lens_distortion", "npp"})], sort_keys=True,
-                     default=repr)
+    key = lens_key(lens, size, effects)
     hit = _LENS_CACHE.get(key)
     if hit is not None:
         _LENS_CACHE.move_to_end(key)

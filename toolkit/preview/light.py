@@ -81,12 +81,10 @@ def picture_solid_angle(projector, active, size) -> float:
 
     It depends on the lens, the size and the lens effects only (not the pose): memoized on them
     (0.6-0.7 s a 1920x1080 projector otherwise, on every --watch save)."""
-    import json
+    from toolkit.bake.rays import lens_key
 
     lens = projector.lens
-    dump = lens.model_dump(mode="json") if hasattr(lens, "model_dump") else repr(lens)
-    key = json.dumps([dump, [int(x) for x in size], sorted(set(active) & {"lens_distortion", "npp"})],
-                     sort_keys=True, default=repr)
+    key = lens_key(lens, size, active)
     if key not in _OMEGA:
         if len(_OMEGA) > 64:
             _OMEGA.clear()

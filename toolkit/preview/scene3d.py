@@ -177,11 +177,12 @@ def projector_geometry(prev, bake_index: int, n_rays=(9, 5)):
     return origin, frustum, rays_pd
 
 
-def viewer_cone(prev, half_angle_deg: float = 35.0, length: float | None = None):
-    """A cone from the eye along the audience view's axis (its opening: the central 70 degrees)."""
+def viewer_cone(prev, half_angle_deg: float = 35.0, length: float | None = None, size: float | None = None):
+    """A cone from the eye along the audience view's axis (its opening: the central 70 degrees);
+    ``size``: the scene's (:func:`_scene_size`, when the caller has it)."""
     pv = _pv()
     fwd = prev.audience["world_from_view"][:, 2]
-    size = _scene_size(prev)
+    size = _scene_size(prev) if size is None else size
     length = length or 0.15 * size
     centre = prev.eye + 0.5 * length * fwd
     return pv.Cone(center=centre, direction=-fwd, height=length,
@@ -243,7 +244,7 @@ class Scene3D:
         """Projectors, frustums, light paths, the viewer and its cone (what a pose / eye edit moves)."""
         pv = _pv()
         pl = self.pl
-        size = _scene_size(prev)
+        size = self.size
         for k, b in enumerate(prev.bakes):
             col = PROJECTOR_COLOURS[k % len(PROJECTOR_COLOURS)]
             origin, frustum, rays = projector_geometry(prev, k)
@@ -255,7 +256,7 @@ class Scene3D:
                 self.groups["rays"].append(pl.add_mesh(rays, color="#ffe066", line_width=1, opacity=0.8,
                                                        name=f"rays:{b.name}", render=False))
         self.groups["viewer"] = [pl.add_mesh(pv.Sphere(radius=0.01 * size, center=prev.eye), color="white", name="viewer", render=False),
-                                 pl.add_mesh(viewer_cone(prev), color="#80c0ff", opacity=0.25, name="viewer_cone", render=False)]
+                                 pl.add_mesh(viewer_cone(prev, size=size), color="#80c0ff", opacity=0.25, name="viewer_cone", render=False)]
 
     def update(self, prev) -> bool:
         """Show ``prev`` (a new preview of the same venue geometry) in this scene without rebuilding it.

@@ -354,12 +354,16 @@ class MediaContent:
                 per["world"].filter = (moderngl.NEAREST, moderngl.NEAREST)
         return per
 
-    def _draw(self, per) -> None:
+    def _bind_media(self) -> None:
+        """The picture at unit 3, or a video's planes at units 3 and 4 (as media_sample.frag reads them)."""
         if self.tex is not None:
             self.tex.use(3)
         else:
             for k, t in enumerate(self._planes):
                 t.use(3 + k)
+
+    def _draw(self, per) -> None:
+        self._bind_media()
         per["spans"].draw(per["vao"], per["fbo"])
 
     def sample(self, dirs: np.ndarray, valid: np.ndarray, name: str = "_") -> np.ndarray:
@@ -467,11 +471,7 @@ class MediaContent:
             self._set_eye(prog, world, eye)
             per["world"].use(2)
         vao = self._spans_vao(per, comp, prog)
-        if self.tex is not None:
-            self.tex.use(3)
-        else:
-            for k, t in enumerate(self._planes):
-                t.use(3 + k)
+        self._bind_media()
         return comp.run_program(prog, vao, name, dither_frame=dither_frame)
 
     def update(self, t_s: float) -> None:
