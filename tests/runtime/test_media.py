@@ -71,6 +71,40 @@ def test_gpu_matches_numpy_twin_when_magnified(gl_ctx, tmp_path, spec):
         mc.close()
 
 
+def test_lit_edge_pixels_keep_their_quads_footprint(gl_ctx, tmp_path):
+    """A dome model's lookup takes its 2x2 quad's implicit footprint; a pixel outside the map lends it a
+    lit quad-mate's (s, t). So a lit pixel beside unlit ones samples the level of detail its interior
+    neighbours get, not the near 1x1 level a jump to (0, 0) would pick. A ramp picture is linear, so every
+    level of detail short of the coarsest gives about the same colour: the masked and the unmasked views
+    agree on the pixels lit in both."""
+    from toolkit.io import write_exr
+
+    n = 512
+    y, x = np.mgrid[0:n, 0:n]
+    media = np.stack([(x + 0.5) / n, (y + 0.5) / n, np.full((n, n), 0.25)], axis=-1).astype(np.float32)
+    path = tmp_path / "ramp.exr"
+    write_exr(path, {"R": media[..., 0], "G": media[..., 1], "B": media[..., 2]})
+    mc = MediaContent(path, model="fisheye:fov=180")
+    mc.start(gl_ctx)
+    try:
+        assert mc.quad_footprint
+        dirs, ok_all = perspective_map("fisheye:fov=170", (64, 48))  # ~7 texels a pixel: level ~3
+        dirs_w = dirs @ world_from_media("fisheye").T
+        full = mc.sample(dirs_w, ok_all).copy()
+        r = np.random.default_rng(5)
+        ok = ok_all & (r.random(ok_all.shape) > 0.15)
+        ok[20:30, 25:40] = False  # a hole: a ring of lit pixels beside it
+        masked = mc.sample(dirs_w, ok).copy()
+        both = ok & ok_all
+        edge = both & ~(np.roll(ok, 1, 0) & np.roll(ok, -1, 0) & np.roll(ok, 1, 1) & np.roll(ok, -1, 1))
+        assert edge.sum() > 200
+        err = np.abs(masked[both] - full[both])[..., :2]
+        assert np.isfinite(masked).all() and np.all(masked[~ok] == 0)
+        assert err.max() < 0.02, err.max()
+    finally:
+        mc.close()
+
+
 def test_direction_round_trip_through_a_domemaster(gl_ctx, tmp_path):
     """A domemaster whose texels hold (d + 1) / 2 of their own direction: sampled by any view, each
     pixel gets (its direction + 1) / 2."""

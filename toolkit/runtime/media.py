@@ -6,7 +6,8 @@ frame is ``media_from_world @ d``, the model (``fisheye:fov=180`` for a domemast
 360 video, any spec of :func:`toolkit.projection.parse_model`) projects it to picture coordinates,
 and the picture is sampled there with a trilinear mipmap filter whose footprint is the
 difference of the neighbouring pixels' coordinates (``shaders/runtime/media_sample.frag``: one
-fragment pass projects each pixel and samples with its 2x2 quad's differences).
+fragment pass projects each pixel and samples with its 2x2 quad's differences: the quad's own
+level of detail for the dome models, a pixel's own for the 360 models, whose pictures wrap or have seams).
 8-bit media are taken as sRGB and decoded to linear light after filtering; the result then goes
 through the projector's compensation like rendered content.
 
@@ -250,6 +251,8 @@ class MediaContent:
         name = model.split(":", 1)[0]
         self.media_from_world = world_from_media(name, orientation_deg).T
         self.wrap_s = 1 if name in ("equirect", "panorama") else 0
+        # the quad's implicit footprint where the picture has no seam inside (media_sample.frag)
+        self.quad_footprint = name not in SPHERE_360
         self.video = None
         self.picture = None
         self.tex = None
@@ -269,7 +272,7 @@ class MediaContent:
 
         self._ctx = ctx
         self._gamma = {p.name: float(p.brightness.gamma) for p in venue.projectors} if venue is not None else {}
-        defines = {}
+        defines = {"QUAD_FOOTPRINT": 1} if self.quad_footprint else {}
         if self.path.suffix.lower() in VIDEO_SUFFIXES:
             self.video = VideoSource(self.path, planes=yuv_planes)
             size, srgb = (self.video.width, self.video.height), 1
