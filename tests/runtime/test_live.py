@@ -55,6 +55,29 @@ def test_paced_at_the_target_rate():
     assert out.frames == s["frames"] and s["tracker"] is None
 
 
+def test_an_overrun_keeps_the_frame_grid_and_a_long_stall_drops_its_slots():
+    """Period 20 ms. Every 5th frame overruns by 10 ms and the next, quick, one brings the loop back to
+    its slots: ~50 frames in a second, not the ~45 of a loop that shifts every later frame by the
+    overrun. A 70 ms stall (3.5 periods) drops the missed slots: no burst of back-to-back frames after it."""
+    from toolkit.raster.scene import Scene
+
+    starts = []
+    work = lambda k: time.sleep(0.030 if k % 5 == 4 else 0.002)  # noqa: E731
+    s = run_live(StubRenderer(during=work), SceneContent(Scene()), NullOutput(), venue=_venue(fps=50),
+                 duration_s=1.0, on_frame=lambda t, eye: starts.append(t))
+    assert s["frames"] >= 48, s
+    assert 8 <= s["late_frames"] <= 14, s
+
+    starts.clear()
+    stall = lambda k: time.sleep(0.070 if k == 10 else 0.002)  # noqa: E731
+    s = run_live(StubRenderer(during=stall), SceneContent(Scene()), NullOutput(), venue=_venue(fps=50),
+                 duration_s=0.6, on_frame=lambda t, eye: starts.append(t))
+    gaps = np.diff(starts)  # on_frame gets each frame's start: the gaps between starts
+    after = gaps[11:15]  # the frames after the stalled one (frame 10)
+    assert np.all(after > 0.012), after  # paced again at once: none back to back
+    assert s["late_frames"] <= 3, s
+
+
 def test_sample_arriving_during_a_frame_is_used_by_the_next():
     from toolkit.raster.scene import Scene
     from toolkit.tracking import Tracker

@@ -11,9 +11,13 @@ One frame::
     output.show(frames)                     (window, video, numbered pictures, or nothing; the frames
                                              are GPU frames, read back only by an output that needs pixels)
 
-The loop paces itself at the venue's ``live.target_fps`` (default 60): it sleeps until the next
-frame's slot and, when a frame overruns, starts the next one at once without trying to catch up
-(counted as ``late_frames``). Per-frame statistics go into arrays allocated before the loop, the
+The loop paces itself at the venue's ``live.target_fps`` (default 60) on a fixed grid of frame slots
+``t0 + k / fps``: it sleeps until the next slot. A frame that overruns its slot is counted
+(``late_frames``) and the next one starts at once, still on the grid: if it is quicker than the period,
+the frames after it are back on their slots (a single overrun costs one late frame, not a shift of every
+later frame, which would leave the sustained rate under the target although the loop keeps up). A loop
+more than one period behind drops the missed slots and takes the grid up from the frame's end (no burst
+of frames to catch up). Per-frame statistics go into arrays allocated before the loop, the
 eye into one kept array; outputs convert into kept buffers. What is allocated per frame is what
 the renderer returns and, for animated content only, the moved objects of ``Scene.at`` (a test
 holds the loop's own steady state to no growth).
@@ -199,7 +203,8 @@ def run_live(renderer, content, output, *, venue, tracker=None, media=None, fps:
             next_t += period
             if next_t < t_end:
                 stats.late += 1
-                next_t = t_end
+                if t_end - next_t > period:  # a period behind: the missed slots are dropped
+                    next_t = t_end
             wait = next_t - clock()
             if wait > 0:
                 stop.wait(wait)
