@@ -174,6 +174,7 @@ def test_by_kind_order_is_the_lexsort_of_kind_and_key(rng):
     """build_primitives(by_kind=True) sorts each kind's parts on their own (the line and particle parts
     arrive sorted): the same records, in the same order, as the stable lexsort of (kind, key) of all."""
     from toolkit.raster import Lines, Material, Mesh, Particles, Scene
+    from toolkit.raster.dispatch import pack_primitives
     from toolkit.raster.primitives import build_primitives
 
     def mesh(c):
@@ -193,5 +194,7 @@ def test_by_kind_order_is_the_lexsort_of_kind_and_key(rng):
     ref = build_primitives(sc, eye, by_kind=False)
     ref = ref.take(np.lexsort((ref.key, ref.kind)))
     assert len(got) == len(ref) > 100
-    for f in dataclasses.fields(got):
+    assert hasattr(got, "parts")  # several kinds: joined lazily (JoinedPrimitives), field by field here
+    for f in dataclasses.fields(ref):
         np.testing.assert_array_equal(getattr(got, f.name), getattr(ref, f.name), err_msg=f.name)
+    np.testing.assert_array_equal(pack_primitives(got), pack_primitives(got.joined()))

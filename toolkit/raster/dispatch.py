@@ -30,6 +30,12 @@ CHUNK_SIZES = (1, 2, 3, 4, 8, 12, 16, 24)
 PACK_ROWS = 4096  # primitives per packing block (a 1 MB block of records stays in cache)
 
 
+def _zero_broadcast(a: np.ndarray) -> bool:
+    """``a`` is one zero broadcast over its shape (every stride 0), as the unused fields of
+    :func:`toolkit.raster.primitives._empty` with ``lazy``."""
+    return a.size > 0 and all(st == 0 for st in a.strides) and not a.flat[0]
+
+
 def pack_primitives(prims, out: np.ndarray | None = None) -> np.ndarray:
     """``(P, 16, 4) float32`` records read by ``shaders/raster/fragment.glsl`` (layout there).
 
@@ -39,29 +45,52 @@ def pack_primitives(prims, out: np.ndarray | None = None) -> np.ndarray:
     P = len(prims)
     if out is None or len(out) < P:
         out = np.empty((P, PRIM_NQ, 4), dtype=np.float32)
+    if hasattr(prims, "parts"):  # JoinedPrimitives: each part into its rows, nothing joined
+        a = 0
+        for part in prims.parts:
+            pack_primitives(part, out[a:a + len(part)])
+            a += len(part)
+        return out[:P]
     q_all = out[:P]
     bits = np.array([1 << 6, 1 << 7, 1 << 8])
+    # the fields a part holds as a broadcast zero (a particle's normals, uvs, tangents ...): the records
+    # are zeroed once (a memset) and those fields not copied (a strided copy a field and block otherwise)
+    zero = {k for k in ("n", "elen", "det", "width", "radius", "normal", "uv", "tangent")
+            if _zero_broadcast(getattr(prims, k))}
+    if zero:
+        q_all[:] = 0.0
     for a in range(0, P, PACK_ROWS):
         b = min(a + PACK_ROWS, P)
         q = q_all[a:b]
         q[:, 0] = prims.cap[a:b]
-        q[:, 1:4, :3] = prims.n[a:b]
-        q[:, 1:4, 3] = prims.elen[a:b]
-        q[:, 4, 0], q[:, 4, 1], q[:, 4, 2], q[:, 4, 3] = prims.det[a:b], prims.rmin[a:b], prims.rmax[a:b], prims.kind[a:b]
+        if "n" not in zero:
+            q[:, 1:4, :3] = prims.n[a:b]
+        if "elen" not in zero:
+            q[:, 1:4, 3] = prims.elen[a:b]
+        if "det" not in zero:
+            q[:, 4, 0] = prims.det[a:b]
+        q[:, 4, 1], q[:, 4, 2], q[:, 4, 3] = prims.rmin[a:b], prims.rmax[a:b], prims.kind[a:b]
         # bit k: triangle edge k ramped (boundary), clear: internal, hard; bit k + 3: fold; bit k + 6: the
         # tie-break of the float32 edge normal (steps.tie_break), constant per primitive, so not per pixel
         tie = tie_break(q[:, 1:4, :3])
         q[:, 5, 0] = prims.soft[a:b] + tie @ bits
-        q[:, 5, 1], q[:, 5, 2], q[:, 5, 3] = prims.width[a:b], prims.radius[a:b], prims.flags[a:b]
+        for k, c in (("width", 1), ("radius", 2)):
+            if k not in zero:
+                q[:, 5, c] = getattr(prims, k)[a:b]
+        q[:, 5, 3] = prims.flags[a:b]
         q[:, 6, :3], q[:, 6, 3] = prims.pos[a:b, 0], prims.material[a:b]
         q[:, 7, :3] = prims.pos[a:b, 1]
         s = np.sqrt(np.maximum(1.0 - prims.cap[a:b, 3] ** 2, 0.0))
         q[:, 7, 3] = 1.0 / np.maximum(s, 1e-12)  # 1 / sin(cap radius)
         q[:, 8:11, :3] = prims.color[a:b]
-        q[:, 11:14, :3] = prims.normal[a:b]
-        q[:, 8:14, 3] = prims.uv[a:b].reshape(b - a, 6)
-        q[:, 14:16, :3] = prims.tangent[a:b]
-        q[:, 14:16, 3] = 0.0
+        if "normal" not in zero:
+            q[:, 11:14, :3] = prims.normal[a:b]
+        if "uv" not in zero:
+            q[:, 8:14, 3] = prims.uv[a:b].reshape(b - a, 6)
+        if "tangent" not in zero:
+            q[:, 14:16, :3] = prims.tangent[a:b]
+        if not zero:
+            q[:, 14:16, 3] = 0.0
     return q_all
 
 

@@ -113,10 +113,49 @@ class Primitives:
                              for f in dataclasses.fields(Primitives)})
 
 
+FIELDS = tuple(f.name for f in dataclasses.fields(Primitives))
 
 
-def _empty(P: int, **given) -> dict:
-    """The fields of ``P`` primitives: ``given`` arrays, zeros for the others (soft: all ramped)."""
+class JoinedPrimitives:
+    """Several :class:`Primitives` one after the other, read as one: a field is joined the first time it
+    is read (then kept). A frame's GL setup packs the parts one by one (``parts``) and reads only the
+    small fields of the whole (cap, kind, flags, width), so 60k lines and particles are not copied
+    into one set of arrays first (~10-20 ms a frame)."""
+
+    def __init__(self, parts: list[Primitives]):
+        self.parts = parts
+        self._n = sum(len(p) for p in parts)
+
+    def __len__(self) -> int:
+        return self._n
+
+    def __getattr__(self, name: str):
+        if name not in FIELDS:
+            raise AttributeError(name)
+        value = np.concatenate([getattr(p, name) for p in self.parts])
+        setattr(self, name, value)
+        return value
+
+    def joined(self) -> Primitives:
+        return Primitives(**{k: getattr(self, k) for k in FIELDS})
+
+    def take(self, idx) -> Primitives:
+        return self.joined().take(idx)
+
+
+
+
+def _empty(P: int, lazy: bool = False, **given) -> dict:
+    """The fields of ``P`` primitives: ``given`` arrays, zeros for the others (soft: all ramped); with
+    ``lazy`` the others are read-only broadcast views of one value (nothing allocated)."""
+    if lazy:
+        shapes = dict(kind=(), cap=(4,), n=(3, 3), elen=(3,), det=(), rmin=(), rmax=(), pos=(3, 3), radius=(),
+                      width=(), color=(3, 3), normal=(3, 3), uv=(3, 2), tangent=(2, 3), material=(), flags=(),
+                      key=(), soft=())
+        ints = ("kind", "material", "flags", "soft")
+        return {k: given[k] if k in given else
+                np.broadcast_to((np.int64(SOFT_ALL) if k == "soft" else np.int64(0)) if k in ints else 0.0,
+                                (P,) + shape) for k, shape in shapes.items()}
     make = dict(kind=lambda: np.zeros(P, np.int64), cap=lambda: np.zeros((P, 4)), n=lambda: np.zeros((P, 3, 3)),
                 elen=lambda: np.zeros((P, 3)), det=lambda: np.zeros(P), rmin=lambda: np.zeros(P),
                 rmax=lambda: np.zeros(P), pos=lambda: np.zeros((P, 3, 3)), radius=lambda: np.zeros(P),
@@ -418,7 +457,7 @@ def build_primitives(scene, eye, *, cull_back: bool = False, by_kind: bool = Fal
             if not np.all(g.key[1:] >= g.key[:-1]):
                 g = g.take(np.argsort(g.key, kind="stable"))
             groups.append(g)
-        return groups[0] if len(groups) == 1 else Primitives.concat(groups)
+        return groups[0] if len(groups) == 1 else JoinedPrimitives(groups)
     prims = parts[0] if len(parts) == 1 else Primitives.concat(parts)
     if len(parts) == 1 and np.all(prims.key[1:] >= prims.key[:-1]):
         return prims

@@ -49,35 +49,39 @@ def _setup_lines(lines, eye) -> Primitives:
 
 
 def _setup_particles(parts, eye, mat) -> Primitives:
-    # in key order (the nearest distance max(|P| - radius, 0), stable), as _setup_lines
+    # in key order (the nearest distance max(|P| - radius, 0), stable), as _setup_lines. The fields a
+    # particle does not use, and those equal for all of them, are read-only broadcast views (a 50k-star
+    # field's frame allocated and filled ~14 MB of float64 zeros before): what reads them (the GL
+    # packing, the numpy reference) reads them as arrays; a join or a take makes them real
     Pc = parts.centers - eye
-    order = np.argsort(np.maximum(np.linalg.norm(Pc, axis=-1) - parts.radii, 0.0), kind="stable")
+    lp = np.linalg.norm(Pc, axis=-1)
+    order = np.argsort(np.maximum(lp - parts.radii, 0.0), kind="stable")
+    rad, colors = parts.radii, parts.colors
     if np.any(order[1:] < order[:-1]):
-        parts = dataclasses.replace(parts, centers=parts.centers[order], radii=parts.radii[order],
-                                    colors=parts.colors[order])
-    Pc = parts.centers - eye
+        # the centres' rows permuted: (centres - eye)[order] is centres[order] - eye, value for value
+        Pc, rad, colors = Pc[order], rad[order], colors[order]
     p_hat, lp = _unit(Pc)
-    rad = parts.radii
     keep = rad > 0
     inside = rad * rad >= lp * lp
     cos = np.where(inside, -1.0, np.sqrt(np.clip(1.0 - rad * rad / np.where(lp > 0, lp * lp, 1.0), 0.0, 1.0)))
     p_hat = np.where((lp > 0)[:, None], p_hat, np.array([1.0, 0.0, 0.0]))
-    P = int(keep.sum())
-    row = _empty(P)
-    row["kind"][:] = PARTICLE
-    row["cap"] = np.concatenate([p_hat[keep], cos[keep, None]], axis=1)
-    row["pos"][:, 0] = Pc[keep]
-    row["radius"] = rad[keep]
-    row["rmin"] = np.maximum(lp - rad, 0.0)[keep]
-    row["rmax"] = (lp + rad)[keep]
+    if not keep.all():  # a zero radius is not drawn
+        Pc, rad, colors, p_hat, lp, cos = Pc[keep], rad[keep], colors[keep], p_hat[keep], lp[keep], cos[keep]
+    P = len(rad)
+    cap = np.empty((P, 4))
+    cap[:, :3], cap[:, 3] = p_hat, cos
+    pos = np.zeros((P, 3, 3))
+    pos[:, 0] = Pc
     # sprite axes [F (18)] for +Z up: X^ horizontal and perpendicular to P^, Y^ = X^ x P^
-    xh = np.stack([p_hat[:, 1], -p_hat[:, 0], np.zeros(len(p_hat))], axis=1)
+    xh = np.stack([p_hat[:, 1], -p_hat[:, 0], np.zeros(P)], axis=1)
     xh, lx = _unit(xh)
     xh = np.where((lx > 1e-12)[:, None], xh, np.array([1.0, 0.0, 0.0]))
-    yh = np.cross(xh, p_hat)
-    row["n"][:, 0], row["n"][:, 1] = xh[keep], yh[keep]
-    row["color"] = np.repeat((parts.colors * np.asarray(mat.color))[keep][:, None], 3, axis=1)
-    row["material"][:] = parts.material
-    row["flags"][:] = (FLAG_NORMAL if mat.shading == "phong" else 0) | (FLAG_TEXTURE if mat.texture is not None else 0)
-    row["key"] = row["rmin"].copy()
+    n = np.zeros((P, 3, 3))
+    n[:, 0], n[:, 1] = xh, np.cross(xh, p_hat)
+    rmin = np.maximum(lp - rad, 0.0)
+    flags = (FLAG_NORMAL if mat.shading == "phong" else 0) | (FLAG_TEXTURE if mat.texture is not None else 0)
+    const = {"kind": np.int64(PARTICLE), "material": np.int64(parts.material), "flags": np.int64(flags)}
+    row = _empty(P, lazy=True, cap=cap, pos=pos, n=n, radius=rad, rmin=rmin, rmax=lp + rad, key=rmin.copy(),
+                 color=np.broadcast_to((colors * np.asarray(mat.color))[:, None], (P, 3, 3)),
+                 **{k: np.broadcast_to(v, (P,)) for k, v in const.items()})
     return Primitives(**row)
