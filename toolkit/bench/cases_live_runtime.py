@@ -12,7 +12,9 @@ Cases (each one run of the real frame loop, paced at the venue's 60 fps target):
 * the compensation pass alone at 1280x720: the fragment pass against its compute twin, in one run;
 * a 1920x1080 domemaster video at 30 fps (made here with PyAV) through the mirror warp, the loop at
   30 fps (``MediaContent.render_gpu``: YUV planes, GPU directions, GPU compensation): late
-  (repeated) frames counted; and the numpy-maps media path (the reference) for comparison.
+  (repeated) frames counted; for a viewer that holds still (no tracker) and for a tracked one (the
+  FreeD writer at 60 Hz moving the eye every frame); and the numpy-maps media path (the reference)
+  for comparison.
 
 Latency: from the moment the writer process has written the last byte of a tracker frame (its log,
 ``time.monotonic``, shared by the processes) to the end of the first frame that used it. When a
@@ -128,6 +130,55 @@ def _compare_compensation(ctx, vr, n):
     return {"n": n, **{m: float(np.median(t)) for m, t in times.items()}}
 
 
+def _tracked_run(tmp: Path, eye, run_s: float, loop):
+    """``loop(probe, on_frame)`` (one ``run_live``) with a FreeD tracker at 60 Hz on a pseudo-terminal
+    (a writer process) moving the viewer: ``(stats, latency {p50, p99} ms, notes)``; latency from the
+    writer's last byte of a frame (its log) to the end of the first frame that used it."""
+    from toolkit.tracking import Tracker, TrackerReader
+    from toolkit.venue.schema_live import Tracking
+
+    run = tempfile.mkdtemp(dir=tmp)  # a pty link, a log and a start flag of this run's own
+    link, log, go = str(Path(run) / "ttyTRK"), Path(run) / "writer.jsonl", Path(run) / "go"
+    n_frames = int((run_s + 10) * 60)
+    writer = subprocess.Popen([sys.executable, "-m", "toolkit.tracking.simulate", "--pty", link, "--protocol",
+                               "freed", "--log", str(log), "--script",
+                               json.dumps([{"op": "frames", "n": n_frames, "rate_hz": 60}]),
+                               "--wait-for", str(go), "--hold", "0.2"])
+    try:
+        t_end = time.monotonic() + 30
+        while not os.path.lexists(link) and time.monotonic() < t_end:
+            time.sleep(0.01)
+        tcfg = Tracking(port=link, protocol="freed", offset_m=tuple(np.asarray(eye) - [0.0, 0.0, 1.6]))
+        tracker = Tracker(tcfg, eye)
+        reader = TrackerReader(tcfg, tracker).start()
+        while tracker.port_state != "open" and time.monotonic() < t_end:
+            time.sleep(0.01)
+        go.write_text("go")
+        while tracker.accepted < 10 and time.monotonic() < t_end:
+            time.sleep(0.01)
+        probe = _Probe(tracker)
+        ends: list[tuple[float, int | None]] = []
+        s = loop(probe, lambda t, e: ends.append((time.monotonic(), probe.seq_used)))
+        reader.stop()
+    finally:
+        writer.kill()
+        writer.wait()
+    sent = {}
+    for line in log.read_text().splitlines():
+        e = json.loads(line)
+        if e.get("op") == "frame":
+            sent[e["seq"] & 0xFFFF] = e["t"]
+    lat, seen = [], set()
+    for t_end_frame, seq in ends:
+        if seq is not None and seq not in seen and seq in sent:
+            seen.add(seq)
+            lat.append(1e3 * (t_end_frame - sent[seq]))
+    latency = {"p50": float(np.percentile(lat, 50)), "p99": float(np.percentile(lat, 99))} if lat else {}
+    note = (f"{s['tracker']['accepted']} tracker frames accepted, {s['tracker']['rejected_total']} rejected; "
+            f"{len(lat)} distinct samples shown")
+    return s, latency, note
+
+
 def _row(case, size, s, target_fps, latency=None):
     fm = s["frame_ms"]
     period_ms = 1e3 / target_fps
@@ -146,10 +197,8 @@ def live_runtime(ctx, cfg) -> list[dict]:
     from toolkit.runtime.live import SceneContent, run_live
     from toolkit.runtime.media import MediaContent
     from toolkit.runtime.outputs import NullOutput
-    from toolkit.tracking import Tracker, TrackerReader
     from toolkit.venue import default_venue_path, load_venue
     from toolkit.venue.resize import scaled_venue
-    from toolkit.venue.schema_live import Tracking
 
     seconds = 8.0 if cfg.quick else 20.0
     venue = scaled_venue(load_venue(default_venue_path()), SCALE)
@@ -179,48 +228,12 @@ def live_runtime(ctx, cfg) -> list[dict]:
             one = time.perf_counter() - t0
             # at least MIN_FRAMES frames even when a frame takes seconds (at most 180 s)
             run_s = min(max(seconds, MIN_FRAMES * one / 2), 180.0)
-            link = str(tmp / "ttyTRK")
-            log = tmp / "writer.jsonl"
-            n_frames = int((run_s + 10) * 60)
-            writer = subprocess.Popen([sys.executable, "-m", "toolkit.tracking.simulate", "--pty", link, "--protocol",
-                                       "freed", "--log", str(log), "--script",
-                                       json.dumps([{"op": "frames", "n": n_frames, "rate_hz": 60}]),
-                                       "--wait-for", str(tmp / "go"), "--hold", "0.2"])
-            try:
-                t_end = time.monotonic() + 30
-                while not os.path.lexists(link) and time.monotonic() < t_end:
-                    time.sleep(0.01)
-                tcfg = Tracking(port=link, protocol="freed", offset_m=tuple(eye - [0.0, 0.0, 1.6]))
-                tracker = Tracker(tcfg, eye)
-                reader = TrackerReader(tcfg, tracker).start()
-                while tracker.port_state != "open" and time.monotonic() < t_end:
-                    time.sleep(0.01)
-                (tmp / "go").write_text("go")
-                while tracker.accepted < 10 and time.monotonic() < t_end:
-                    time.sleep(0.01)
-                probe = _Probe(tracker)
-                ends: list[tuple[float, int | None]] = []
-                s = run_live(vr, SceneContent(scene), NullOutput(), venue=venue, tracker=probe, duration_s=run_s,
-                             on_frame=lambda t, e: ends.append((time.monotonic(), probe.seq_used)))
-                reader.stop()
-            finally:
-                writer.kill()
-                writer.wait()
-        sent = {}
-        for line in log.read_text().splitlines():
-            e = json.loads(line)
-            if e.get("op") == "frame":
-                sent[e["seq"] & 0xFFFF] = e["t"]
-        lat, seen = [], set()
-        for t_end_frame, seq in ends:
-            if seq is not None and seq not in seen and seq in sent:
-                seen.add(seq)
-                lat.append(1e3 * (t_end_frame - sent[seq]))
-        latency = {"p50": float(np.percentile(lat, 50)), "p99": float(np.percentile(lat, 99))} if lat else {}
+            s, latency, note = _tracked_run(tmp, eye, run_s, lambda probe, on_frame: run_live(
+                vr, SceneContent(scene), NullOutput(), venue=venue, tracker=probe, duration_s=run_s,
+                on_frame=on_frame))
         rows.append(_row(f"{scene.triangle_count} triangles, FreeD tracker at 60 Hz (pty), VenueRenderer", res, s,
                          60.0, latency))
-        notes.append(f"tracker: {s['tracker']['accepted']} frames accepted, {s['tracker']['rejected_total']} rejected; "
-                     f"{len(lat)} distinct samples shown")
+        notes.append(f"10k triangles: {note}")
 
         # 2b. everything but the raster pass: occlusion update + compensation of the kept raster result
         with VenueRenderer(ctx, venue, bakes, linear=False) as vr:
@@ -272,6 +285,30 @@ def live_runtime(ctx, cfg) -> list[dict]:
         rows.append(r)
         notes.append(f"video through VenueRenderer: {ms['decoded']} frames decoded, {ms['shown']} shown, "
                      f"{ms['late_repeats']} late (due but not decoded: the previous frame was shown again)")
+
+        # 3b. the same video for a tracked viewer: the eye moves every frame (the one-pass media path)
+        media = MediaContent(vid, model="fisheye:fov=180")
+        media.start(ctx, venue)
+        try:
+            with VenueRenderer(ctx, venue, bakes, linear=False) as vr:
+                media.render_gpu(vr, eye, 0.0)  # warm-up outside the figures
+                ctx.finish()
+                media.close()
+                media = MediaContent(vid, model="fisheye:fov=180")
+                media.start(ctx, venue)
+                s, latency, note = _tracked_run(tmp, eye, run_s, lambda probe, on_frame: run_live(
+                    vr, SceneContent(Scene()), NullOutput(), venue=venue, media=media, fps=30.0, tracker=probe,
+                    duration_s=run_s, on_frame=on_frame))
+            ms = media.stats()
+        finally:
+            media.close()
+        r = _row("the same video for a tracked viewer: FreeD at 60 Hz (pty) moving the eye every frame", res, s,
+                 30.0, latency)
+        r["late"] = f"{s['late_frames']} loop / {ms['late_repeats']} video"
+        r["targets met"] = "yes" if r["targets met"] == "yes" and ms["late_repeats"] == 0 else "no"
+        rows.append(r)
+        notes.append(f"tracked video: {ms['decoded']} frames decoded, {ms['shown']} shown, {ms['late_repeats']} late; "
+                     f"{note}")
 
         # 4. the reference media path: a numpy map (kept) uploaded, the colour read back, numpy compensation
         media = MediaContent(vid, model="fisheye:fov=180")
