@@ -115,3 +115,19 @@ def analytic_coverage(mm: MapMaker, vertices, faces, eye, n=8):
     cov &= v
     W, H = mm.size
     return cov.reshape(H, n, W, n).mean(axis=(1, 3))
+
+
+def same_winner(r, g, ref):
+    """Per pixel: the GL frame's winning record (rasterizer ``r``, result ``g``) and the reference's are
+    the same primitive. In the depth mode the GL records are in another order than the reference's
+    primitives (the triangles set up on the GPU in face order, the lines and particles in the scene's
+    order): they are compared by their eye-relative corners A and B (rows 6-7, float32 of the same
+    float64; a particle's centre)."""
+    from toolkit.raster.gl_raster import PRIM_NQ, pack_primitives
+
+    grec = np.frombuffer(r._bufs["prims"].read(), np.float32).reshape(-1, PRIM_NQ, 4)
+    rrec = pack_primitives(ref.prims)
+    a = grec[np.maximum(g.prim_id, 0)][..., 6:8, :3]
+    b = rrec[np.maximum(ref.prim_id, 0)][..., 6:8, :3]
+    none_g, none_r = g.prim_id < 0, ref.prim_id < 0
+    return np.where(none_g | none_r, none_g & none_r, np.all(a == b, axis=(-1, -2)))

@@ -66,11 +66,11 @@ def test_demo_matches_the_float64_reference(gl_ctx, demo, small_map):
     ref = rasterize_reference(demo, d, v, EYE, step="pstep", hsr="depth")
     with Rasterizer(gl_ctx, d, v, tile=8, backend="fragment") as r:
         g = r.render(demo, EYE, "pstep", "depth", setup="cpu")
+        same = rh.same_winner(r, g, ref)
     n = v.sum()
     dc = np.abs(g.coverage - ref.coverage)
     assert np.percentile(dc, 99.9) <= 1e-3 and (dc > 0.05).sum() <= 0.002 * n
     assert (np.abs(g.color - ref.color).max(axis=-1) > 1e-3).sum() <= 0.005 * n
-    same = g.prim_id == ref.prim_id
     assert (~same).sum() <= 0.01 * n
     both = (g.coverage > 0.5) & (ref.coverage > 0.5) & same
     rel = np.abs(g.depth[both] - ref.depth[both]) / ref.depth[both]

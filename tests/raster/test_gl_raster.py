@@ -7,7 +7,7 @@ import raster_helpers as rh
 from tolerances import EDGE_COVERAGE_MEAN, WATERTIGHT_COVERAGE
 from toolkit.raster import Mesh, Particles, Scene, load_scene, rasterize_reference
 from toolkit.raster.binning import coarse_lists, cone_cap_overlap, prim_bins, tile_cones
-from toolkit.raster.gl_raster import PRIM_NQ, Rasterizer, pack_primitives, rasterize
+from toolkit.raster.gl_raster import Rasterizer, pack_primitives, rasterize
 from toolkit.raster.primitives import build_primitives
 from toolkit.raster.reference import candidate_pairs
 from toolkit.raster.steps import delta_texture, map_derivatives
@@ -34,20 +34,6 @@ def test_map_prep_parity(gl_ctx, small_map, kind):
     assert np.all(dl[~ok] == 0)
 
 
-def _same_triangle(r, g, ref):
-    """Per pixel: the GL frame's winning record and the reference's are the same primitive. With the
-    triangles set up on the GPU the GL records are in another order than the reference's primitives:
-    they are compared by their eye-relative corners A and B (rows 6-7, float32 of the same float64)."""
-    if g.prims is not None:
-        return g.prim_id == ref.prim_id
-    grec = np.frombuffer(r._bufs["prims"].read(), np.float32).reshape(-1, PRIM_NQ, 4)
-    rrec = pack_primitives(ref.prims)
-    a = grec[np.maximum(g.prim_id, 0)][..., 6:8, :3]
-    b = rrec[np.maximum(ref.prim_id, 0)][..., 6:8, :3]
-    none_g, none_r = g.prim_id < 0, ref.prim_id < 0
-    return np.where(none_g | none_r, none_g & none_r, np.all(a == b, axis=(-1, -2)))
-
-
 # Each (step, hsr, setup) is its own compiled program for the demo scene (particles, lines, textures),
 # and on llvmpipe the front-to-back and sum programs take minutes to compile on a fresh machine
 # (measured: 191 s for the first front-to-back frame, 0.3 s for the next, on the shared VM; the
@@ -68,7 +54,7 @@ def test_parity_with_reference(gl_ctx, demo, small_map, step, hsr, setup):
     ref = rasterize_reference(demo, d, v, EYE, step=step, hsr=hsr)
     with Rasterizer(gl_ctx, d, v, tile=8, coarse=2) as r:
         g = r.render(demo, EYE, step, hsr, setup=setup)
-        same = _same_triangle(r, g, ref)
+        same = rh.same_winner(r, g, ref)
     assert (g.prims is None) == (setup == "gpu")  # auto: the CPU in the front-to-back and sum modes
     n = v.sum()
     dc = np.abs(g.coverage - ref.coverage)

@@ -419,7 +419,8 @@ class Rasterizer:
             rest = dataclasses.replace(scene, meshes=[m for i, m in enumerate(scene.meshes) if i not in g])
         else:
             rest = scene
-        prims = build_primitives(rest, eye, cull_back=cull_back, by_kind=hsr != "front-to-back")
+        prims = build_primitives(rest, eye, cull_back=cull_back, by_kind=hsr != "front-to-back",
+                                 sort_sprites=hsr != "depth")
         Pc = len(prims)
         F = int(sum(len(scene.meshes[i].faces) for i in gidx))
         P = F + Pc

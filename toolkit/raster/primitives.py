@@ -376,10 +376,15 @@ def _tangents(pos, uv):
     return np.stack([pu, pv], axis=1)
 
 
-def build_primitives(scene, eye, *, cull_back: bool = False, by_kind: bool = False) -> Primitives:
+def build_primitives(scene, eye, *, cull_back: bool = False, by_kind: bool = False,
+                     sort_sprites: bool = True) -> Primitives:
     """All primitives of ``scene`` seen from ``eye (3,)`` world metres, sorted front to back
     (``by_kind``: by kind first — triangles, lines, particles — then front to back; the depth and
     sum modes use this order so that the GL path can loop over each kind separately).
+    ``sort_sprites`` False (with ``by_kind``): the lines and the particles stay in the scene's order, not
+    sorted: the GL depth mode, whose result depends on the order only where two fragments tie exactly
+    in depth (as its GPU triangle setup keeps the faces' order); 50k particles' sort and permutation
+    were ~10 ms a frame.
 
     Flat and Gouraud materials are lit here (per face / per vertex, numpy :func:`toolkit.shading.shade`);
     Phong materials get the ``FLAG_NORMAL`` flag and are lit per pixel. Unlit materials carry no normals.
@@ -435,10 +440,11 @@ def build_primitives(scene, eye, *, cull_back: bool = False, by_kind: bool = Fal
         parts.append(Primitives(**row))
     from toolkit.raster.sprites import _setup_lines, _setup_particles  # sprites imports this module
 
+    sort_sprites = sort_sprites or not by_kind
     for lines in scene.lines:
-        parts.append(_setup_lines(lines, eye))
+        parts.append(_setup_lines(lines, eye, sort=sort_sprites))
     for parts_ in scene.particles:
-        parts.append(_setup_particles(parts_, eye, mats[parts_.material]))
+        parts.append(_setup_particles(parts_, eye, mats[parts_.material], sort=sort_sprites))
     parts = [p for p in parts if len(p)]
     if not parts:
         return Primitives(**_empty(0))
@@ -454,7 +460,7 @@ def build_primitives(scene, eye, *, cull_back: bool = False, by_kind: bool = Fal
             if not same:
                 continue
             g = same[0] if len(same) == 1 else Primitives.concat(same)
-            if not np.all(g.key[1:] >= g.key[:-1]):
+            if (kind == TRI or sort_sprites) and not np.all(g.key[1:] >= g.key[:-1]):
                 g = g.take(np.argsort(g.key, kind="stable"))
             groups.append(g)
         return groups[0] if len(groups) == 1 else JoinedPrimitives(groups)
