@@ -30,10 +30,15 @@ CHUNK_SIZES = (1, 2, 3, 4, 8, 12, 16, 24)
 PACK_ROWS = 4096  # primitives per packing block (a 1 MB block of records stays in cache)
 
 
+def _constant(a: np.ndarray) -> bool:
+    """``a`` is one value broadcast over its shape (every stride 0)."""
+    return a.size > 0 and all(st == 0 for st in a.strides)
+
+
 def _zero_broadcast(a: np.ndarray) -> bool:
     """``a`` is one zero broadcast over its shape (every stride 0), as the unused fields of
     :func:`toolkit.raster.primitives._empty` with ``lazy``."""
-    return a.size > 0 and all(st == 0 for st in a.strides) and not a.flat[0]
+    return _constant(a) and not a.flat[0]
 
 
 def pack_primitives(prims, out: np.ndarray | None = None) -> np.ndarray:
@@ -59,6 +64,8 @@ def pack_primitives(prims, out: np.ndarray | None = None) -> np.ndarray:
             if _zero_broadcast(getattr(prims, k))}
     if zero:
         q_all[:] = 0.0
+    kind = prims.kind
+    sprites = P > 0 and _constant(kind) and int(kind.flat[0]) != 0  # one kind, not triangles
     for a in range(0, P, PACK_ROWS):
         b = min(a + PACK_ROWS, P)
         q = q_all[a:b]
@@ -72,8 +79,11 @@ def pack_primitives(prims, out: np.ndarray | None = None) -> np.ndarray:
         q[:, 4, 1], q[:, 4, 2], q[:, 4, 3] = prims.rmin[a:b], prims.rmax[a:b], prims.kind[a:b]
         # bit k: triangle edge k ramped (boundary), clear: internal, hard; bit k + 3: fold; bit k + 6: the
         # tie-break of the float32 edge normal (steps.tie_break), constant per primitive, so not per pixel
-        tie = tie_break(q[:, 1:4, :3])
-        q[:, 5, 0] = prims.soft[a:b] + tie @ bits
+        # (read for triangles only: clear on lines and particles, not computed for a part of them alone)
+        if sprites:
+            q[:, 5, 0] = prims.soft[a:b]
+        else:
+            q[:, 5, 0] = prims.soft[a:b] + (tie_break(q[:, 1:4, :3]) @ bits) * (kind[a:b] == 0)
         for k, c in (("width", 1), ("radius", 2)):
             if k not in zero:
                 q[:, 5, c] = getattr(prims, k)[a:b]

@@ -34,19 +34,25 @@ def _setup_lines(lines, eye, sort: bool = True) -> Primitives:
     L = 0.5 * (a_hat + b_hat)
     l_hat, l_len = _unit(L)
     keep = (ln > 0) & (la > 0) & (lb > 0) & (l_len > 0)
-    P = int(keep.sum())
-    row = _empty(P)
-    row["kind"][:] = LINE
-    row["cap"] = np.concatenate([l_hat[keep], l_len[keep, None]], axis=1)
-    row["n"][:, 0] = n[keep]
-    row["elen"][:, 0] = ln[keep]
-    AB = (B - A)[keep]
-    row["rmin"] = ln[keep] / np.linalg.norm(AB, axis=-1)
-    row["rmax"] = np.maximum(la, lb)[keep]
-    row["pos"][:, 0], row["pos"][:, 1] = A[keep], B[keep]
-    row["width"][:] = float(lines.width_px)
-    row["color"] = np.repeat(lines.colors[keep][:, None], 3, axis=1)
-    row["key"] = np.linalg.norm(0.5 * (A + B)[keep], axis=-1)
+    if not keep.all():  # a degenerate segment (through the eye, zero length) is not drawn
+        A, B, n, ln, la, lb, l_hat, l_len = A[keep], B[keep], n[keep], ln[keep], la[keep], lb[keep], l_hat[keep], l_len[keep]
+        colors = lines.colors[keep]
+    else:
+        colors = lines.colors
+    P = len(A)
+    # the fields a line does not use and the constant ones as broadcast views, as _setup_particles
+    cap = np.empty((P, 4))
+    cap[:, :3], cap[:, 3] = l_hat, l_len
+    nn = np.zeros((P, 3, 3))
+    nn[:, 0] = n
+    elen = np.zeros((P, 3))
+    elen[:, 0] = ln
+    pos = np.zeros((P, 3, 3))
+    pos[:, 0], pos[:, 1] = A, B
+    row = _empty(P, lazy=True, cap=cap, n=nn, elen=elen, pos=pos,
+                 rmin=ln / np.linalg.norm(B - A, axis=-1), rmax=np.maximum(la, lb),
+                 width=np.broadcast_to(float(lines.width_px), (P,)), kind=np.broadcast_to(np.int64(LINE), (P,)),
+                 color=np.broadcast_to(colors[:, None], (P, 3, 3)), key=np.linalg.norm(0.5 * (A + B), axis=-1))
     return Primitives(**row)
 
 
