@@ -130,6 +130,19 @@ def _compare_compensation(ctx, vr, n):
     return {"n": n, **{m: float(np.median(t)) for m, t in times.items()}}
 
 
+def _warm_up(ctx, media, vr, eye) -> None:
+    """A fresh MediaContent's programs compiled and its first frame shown before the timed run (a new
+    instance compiles its own: on llvmpipe that first frame took longer than two frame periods, so the
+    loop dropped a slot inside the figures). The run then starts from the video's first frame again,
+    which is the one shown."""
+    t_end = time.monotonic() + 10
+    while media.video is not None and media.video.decoded == 0 and time.monotonic() < t_end:
+        time.sleep(0.01)
+    for e in (eye, eye + [0.001, 0.0, 0.0], eye):  # the one-pass program, then the still viewer's two
+        media.render_gpu(vr, e, 0.0)
+    ctx.finish()
+
+
 def _tracked_run(tmp: Path, eye, run_s: float, loop):
     """``loop(probe, on_frame)`` (one ``run_live``) with a FreeD tracker at 60 Hz on a pseudo-terminal
     (a writer process) moving the viewer: ``(stats, latency {p50, p99} ms, notes)``; latency from the
@@ -272,6 +285,7 @@ def live_runtime(ctx, cfg) -> list[dict]:
                 media.close()
                 media = MediaContent(vid, model="fisheye:fov=180")  # from its first frame again
                 media.start(ctx, venue)
+                _warm_up(ctx, media, vr, eye)
                 run_s = min(max(seconds, MIN_FRAMES * one), 180.0)
                 s = run_live(vr, SceneContent(Scene()), NullOutput(), venue=venue, media=media, fps=30.0,
                              duration_s=run_s)
@@ -296,6 +310,7 @@ def live_runtime(ctx, cfg) -> list[dict]:
                 media.close()
                 media = MediaContent(vid, model="fisheye:fov=180")
                 media.start(ctx, venue)
+                _warm_up(ctx, media, vr, eye)
                 s, latency, note = _tracked_run(tmp, eye, run_s, lambda probe, on_frame: run_live(
                     vr, SceneContent(Scene()), NullOutput(), venue=venue, media=media, fps=30.0, tracker=probe,
                     duration_s=run_s, on_frame=on_frame))
