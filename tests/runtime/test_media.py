@@ -154,6 +154,7 @@ def test_video_timed_by_pts_never_blocks(tmp_path):
         f0 = v.frame_at(0.0).copy()
         f_mid = v.frame_at(2.5 / 30).copy()  # between frames 2 and 3: frame 2
         assert abs(int(f_mid.mean()) - 16) <= 3 and abs(int(f0.mean()) - 0) <= 3
+        assert v.skipped == 1  # frame 1 was due too and never shown: dropped, counted
         # asking far ahead of the decoder returns at once with the last frame, counted late
         t0 = time.perf_counter()
         v.frame_at(1000.0)

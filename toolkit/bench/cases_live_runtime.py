@@ -21,7 +21,7 @@ Latency: from the moment the writer process has written the last byte of a track
 frame takes seconds (llvmpipe on a loaded machine) the run is stretched to at least
 :data:`MIN_FRAMES` frames (180 s at most); warm-up frames are outside the figures.
 Targets on llvmpipe (the issue's): >= 30 fps, frame p99 <= 50 ms, latency p99 <= 2 frame periods,
-no late video frames.
+no dropped video frames (none repeated for want of decoding, none skipped).
 """
 
 from __future__ import annotations
@@ -128,6 +128,15 @@ def _compare_compensation(ctx, vr, n):
         for p in passes.values():
             p.release()
     return {"n": n, **{m: float(np.median(t)) for m, t in times.items()}}
+
+
+def _video_late(s, ms) -> str:
+    return f"{s['late_frames']} loop / {ms['late_repeats']} video repeated / {ms['skipped']} video dropped"
+
+
+def _no_dropped(ms) -> bool:
+    """The video target: every frame shown, on time (none repeated for want of decoding, none dropped)."""
+    return ms["late_repeats"] == 0 and ms["skipped"] == 0
 
 
 def _warm_up(ctx, media, vr, eye) -> None:
@@ -294,11 +303,12 @@ def live_runtime(ctx, cfg) -> list[dict]:
             media.close()
         r = _row(f"1920x1080 domemaster video, 30 fps, through the mirror warp (GPU path, {ms['upload']} upload)",
                  res, s, 30.0)
-        r["late"] = f"{s['late_frames']} loop / {ms['late_repeats']} video"
-        r["targets met"] = "yes" if r["targets met"] == "yes" and ms["late_repeats"] == 0 else "no"
+        r["late"] = _video_late(s, ms)
+        r["targets met"] = "yes" if r["targets met"] == "yes" and _no_dropped(ms) else "no"
         rows.append(r)
         notes.append(f"video through VenueRenderer: {ms['decoded']} frames decoded, {ms['shown']} shown, "
-                     f"{ms['late_repeats']} late (due but not decoded: the previous frame was shown again)")
+                     f"{ms['late_repeats']} late (due but not decoded: the previous frame was shown again), "
+                     f"{ms['skipped']} dropped (decoded, superseded before an output frame showed them)")
 
         # 3b. the same video for a tracked viewer: the eye moves every frame (the one-pass media path)
         media = MediaContent(vid, model="fisheye:fov=180")
@@ -319,10 +329,11 @@ def live_runtime(ctx, cfg) -> list[dict]:
             media.close()
         r = _row("the same video for a tracked viewer: FreeD at 60 Hz (pty) moving the eye every frame", res, s,
                  30.0, latency)
-        r["late"] = f"{s['late_frames']} loop / {ms['late_repeats']} video"
-        r["targets met"] = "yes" if r["targets met"] == "yes" and ms["late_repeats"] == 0 else "no"
+        r["late"] = _video_late(s, ms)
+        r["targets met"] = "yes" if r["targets met"] == "yes" and _no_dropped(ms) else "no"
         rows.append(r)
-        notes.append(f"tracked video: {ms['decoded']} frames decoded, {ms['shown']} shown, {ms['late_repeats']} late; "
+        notes.append(f"tracked video: {ms['decoded']} frames decoded, {ms['shown']} shown, {ms['late_repeats']} late, "
+                     f"{ms['skipped']} dropped; "
                      f"{note}")
 
         # 4. the reference media path: a numpy map (kept) uploaded, the colour read back, numpy compensation
@@ -337,18 +348,18 @@ def live_runtime(ctx, cfg) -> list[dict]:
             media.close()
         r = _row("the same video, numpy-maps media path (reference: map kept and uploaded, colour read back, "
                  "numpy compensation)", res, s, 30.0)
-        r["late"] = f"{s['late_frames']} loop / {ms['late_repeats']} video"
-        r["targets met"] = "yes" if r["targets met"] == "yes" and ms["late_repeats"] == 0 else "no"
+        r["late"] = _video_late(s, ms)
+        r["targets met"] = "yes" if r["targets met"] == "yes" and _no_dropped(ms) else "no"
         rows.append(r)
         notes.append(f"numpy-maps media path: {ms['decoded']} frames decoded, {ms['shown']} shown, "
-                     f"{ms['late_repeats']} late")
+                     f"{ms['late_repeats']} late, {ms['skipped']} dropped")
     return [{
         "id": "live-runtime", "title": "vstk live end to end (mirror-dome venue, 1280x720, null output)",
         "intro": "The real frame loop (toolkit.runtime.live.run_live) paced at 60 fps (30 for the video), the renderer "
                  "VenueRenderer (GPU frame path) through render_adapter; 2D media through MediaContent.render_gpu. "
                  "Latency: last byte of a tracker frame written by the writer "
                  "process -> end of the first frame that used it. Targets (llvmpipe): >= 30 fps, frame p99 <= 50 ms, "
-                 "latency p99 <= 2 frame periods, no late video frames.",
+                 "latency p99 <= 2 frame periods, no dropped video frames (none repeated, none skipped).",
         "columns": ["case", "size", "frames", "fps", "frame p50 ms", "frame p99 ms", "latency p50 ms",
                     "latency p99 ms", "late", "targets met"],
         "rows": rows, "notes": notes,

@@ -32,7 +32,8 @@ come from the decoder (no RGB conversion on the CPU; U and V interleaved into on
 OpenCV (:func:`mip_chain`), and converted after filtering, in the shader (BT.709 when the stream says so,
 else BT.601 as swscale assumes; limited or full range as tagged). When the frame that is due has
 not been decoded yet, the previous one is shown again and counted as ``late``; the render loop
-never waits. The video loops.
+never waits. A decoded frame that an output frame never shows (the loop fell behind by more than a
+video frame: the newer one due is shown instead) is dropped and counted as ``skipped``. The video loops.
 """
 
 from __future__ import annotations
@@ -174,6 +175,7 @@ class VideoSource:
         self.current_pts = -math.inf
         self.shown = 0
         self.late = 0
+        self.skipped = 0
         self.decoded = 0
         self.error: str | None = None
         self._thread = threading.Thread(target=self._run, name="vstk-video", daemon=True)
@@ -214,10 +216,13 @@ class VideoSource:
             self.error = f"{type(exc).__name__}: {exc}"
 
     def frame_at(self, t_s: float) -> np.ndarray:
-        """The newest frame due at ``t_s`` (the previous one again, counted late, if it is not decoded yet)."""
+        """The newest frame due at ``t_s`` (the previous one again, counted late, if it is not decoded yet;
+        older frames due by then are dropped, never shown, and counted in ``skipped``)."""
         with self._cv:
             newest = None
             while self._q and self._q[0][0] <= t_s + 1e-6:
+                if newest is not None:
+                    self.skipped += 1  # superseded before any output frame showed it
                 newest = self._q.popleft()
             next_pts = self._q[0][0] if self._q else None
             self._cv.notify()
@@ -520,7 +525,8 @@ class MediaContent:
              "size": list(self.size) if hasattr(self, "size") else None}
         if self.video is not None:
             s.update({"video_fps": self.video.rate, "decoded": self.video.decoded, "shown": self.video.shown,
-                      "late_repeats": self.video.late, "decoder_error": self.video.error,
+                      "late_repeats": self.video.late, "skipped": self.video.skipped,
+                      "decoder_error": self.video.error,
                       "upload": "yuv420p planes" if self.video.planes else "rgb24"})
         return s
 
