@@ -55,6 +55,9 @@ def test_finish_completes_the_work_and_releases_the_gil(gl_ctx):
     dt, ticks, out = _wait_and_ticks(gl_ctx, lambda: finish(gl_ctx))
     assert np.all(out[..., 1] == 1.0) and np.isfinite(out).all()  # every fragment written on return
     dt_m, ticks_m, _ = _wait_and_ticks(gl_ctx, gl_ctx.finish)
-    assert ticks_m <= 1, (dt_m, ticks_m)  # moderngl keeps the GIL: the other thread stands still
+    # moderngl keeps the GIL: the other thread stands still (a tick may fall between reading t0 and the
+    # call taking the GIL, and one between its return and t1: at most 2, where a released GIL gives
+    # one a millisecond; seen: 2 ticks in a 187 ms wait on a loaded machine)
+    assert ticks_m <= 2, (dt_m, ticks_m)
     if dt > 0.03:  # a wait long enough to see
         assert ticks >= 3, (dt, ticks)
