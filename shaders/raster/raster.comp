@@ -198,12 +198,23 @@ void main() {
     bool last = (entry.w >> 16) != 0;
     int li = int(gl_LocalInvocationIndex);
     int st = (HSR == 0 ? 1 : 3) * (entry.y * TILE * TILE + li);  // this pixel's state (entry.y >= 0: a tile of several chunks)
-    if (li < n) {
+#if TILE * TILE >= CHUNK
+    if (li < n) {  // one entry an invocation
         int q = FLIST(fl.x + first + li);
         int b = q * PRIM_NQ;
         s_id[li] = q;
         for (int j = 0; j < REC_ROWS; ++j) s_rec[li * REC_ROWS + j] = PRIM_ROW(b + j);
     }
+#else
+    // fewer invocations than entries (4x4 tiles: 16 against chunks of up to 32): each stages every
+    // (TILE * TILE)-th entry
+    for (int e = li; e < n; e += TILE * TILE) {
+        int q = FLIST(fl.x + first + e);
+        int b = q * PRIM_NQ;
+        s_id[e] = q;
+        for (int j = 0; j < REC_ROWS; ++j) s_rec[e * REC_ROWS + j] = PRIM_ROW(b + j);
+    }
+#endif
     memoryBarrierShared();
     barrier();
 #if HSR == 0

@@ -36,7 +36,7 @@ def test_cli_default_equals_explicit_and_ignores_default_tile(run_cli, tmp_path,
     explicit = _frame(run_cli, tmp_path / "e.exr", "--step", defaults.DEFAULT_STEP, "--tile", str(defaults.DEFAULT_TILE))
     np.testing.assert_array_equal(default, explicit)
     assert default[..., 3].max() > 0.5  # the demo is in view
-    # the default tile moved (as a new benchmark may move it): the same frame (tile 4: see the xfail below)
+    # the default tile moved (as a new benchmark may move it): the same frame (tile 4: the slow set)
     for tile in (16,):
         monkeypatch.setattr(defaults, "DEFAULT_TILE", tile)
         np.testing.assert_array_equal(_frame(run_cli, tmp_path / f"t{tile}.exr"), default)
@@ -54,9 +54,10 @@ def _soup(n, rng):
     return Scene(meshes=[Mesh(arr.vertices, arr.faces, colors=arr.colors)], materials=[Material()])
 
 
-TILES = [16, pytest.param(4, marks=[pytest.mark.slow, pytest.mark.xfail(
-    strict=True, reason="known bug (found here, not fixed): 4-px tiles lose nearer fragments on some pixels of "
-                        "the top rows and the rim of the 96x64 fisheye (62 of 6144 coverage values differ)")])]
+# 4-px tiles lost nearer fragments on 62 of 6144 pixels until 2026-12-17: a 4x4 workgroup has 16
+# invocations and staged only the first 16 entries of a 24- or 32-entry chunk (raster.comp now stages
+# every 16th entry in each)
+TILES = [16, pytest.param(4, marks=pytest.mark.slow)]
 
 
 @pytest.mark.gl
