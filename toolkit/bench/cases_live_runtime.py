@@ -130,13 +130,31 @@ def _compare_compensation(ctx, vr, n):
     return {"n": n, **{m: float(np.median(t)) for m, t in times.items()}}
 
 
-def _video_late(s, ms) -> str:
-    return f"{s['late_frames']} loop / {ms['late_repeats']} video repeated / {ms['skipped']} video dropped"
+def _video_row(case, size, s, ms, latency=None) -> dict:
+    """A video row: the loop's targets and every video frame shown on time (none repeated for want of
+    decoding, none dropped)."""
+    r = _row(case, size, s, 30.0, latency)
+    r["late"] = f"{s['late_frames']} loop / {ms['late_repeats']} video repeated / {ms['skipped']} video dropped"
+    ok = r["targets met"] == "yes" and ms["late_repeats"] == 0 and ms["skipped"] == 0
+    r["targets met"] = "yes" if ok else "no"
+    return r
 
 
-def _no_dropped(ms) -> bool:
-    """The video target: every frame shown, on time (none repeated for want of decoding, none dropped)."""
-    return ms["late_repeats"] == 0 and ms["skipped"] == 0
+def _media_run(ctx, venue, bakes, vid, eye, loop):
+    """A fresh MediaContent of ``vid`` warmed up on a VenueRenderer, then ``loop(vr, media)`` (one
+    ``run_live``): ``(its result, the media's stats)``."""
+    from toolkit.runtime.frames import VenueRenderer
+    from toolkit.runtime.media import MediaContent
+
+    media = MediaContent(vid, model="fisheye:fov=180")
+    media.start(ctx, venue)
+    try:
+        with VenueRenderer(ctx, venue, bakes, linear=False) as vr:
+            _warm_up(ctx, media, vr, eye)
+            out = loop(vr, media)
+        return out, media.stats()
+    finally:
+        media.close()
 
 
 def _warm_up(ctx, media, vr, eye) -> None:
@@ -287,54 +305,30 @@ def live_runtime(ctx, cfg) -> list[dict]:
                 from toolkit.runtime.live import render_adapter
 
                 t0 = time.perf_counter()
-                media.render_gpu(vr, eye, 0.0)  # warm-up (shaders, the world maps' upload) outside the figures
+                media.render_gpu(vr, eye, 0.0)  # one frame's time (shaders, the world maps' upload)
                 ctx.finish()
                 one = time.perf_counter() - t0
                 sig0, maps0 = render_adapter(vr, Scene(), eye)  # for the reference case below
-                media.close()
-                media = MediaContent(vid, model="fisheye:fov=180")  # from its first frame again
-                media.start(ctx, venue)
-                _warm_up(ctx, media, vr, eye)
-                run_s = min(max(seconds, MIN_FRAMES * one), 180.0)
-                s = run_live(vr, SceneContent(Scene()), NullOutput(), venue=venue, media=media, fps=30.0,
-                             duration_s=run_s)
-            ms = media.stats()
         finally:
             media.close()
-        r = _row(f"1920x1080 domemaster video, 30 fps, through the mirror warp (GPU path, {ms['upload']} upload)",
-                 res, s, 30.0)
-        r["late"] = _video_late(s, ms)
-        r["targets met"] = "yes" if r["targets met"] == "yes" and _no_dropped(ms) else "no"
-        rows.append(r)
+        run_s = min(max(seconds, MIN_FRAMES * one), 180.0)
+        s, ms = _media_run(ctx, venue, bakes, vid, eye, lambda vr, media: run_live(
+            vr, SceneContent(Scene()), NullOutput(), venue=venue, media=media, fps=30.0, duration_s=run_s))
+        rows.append(_video_row(f"1920x1080 domemaster video, 30 fps, through the mirror warp (GPU path, "
+                               f"{ms['upload']} upload)", res, s, ms))
         notes.append(f"video through VenueRenderer: {ms['decoded']} frames decoded, {ms['shown']} shown, "
                      f"{ms['late_repeats']} late (due but not decoded: the previous frame was shown again), "
                      f"{ms['skipped']} dropped (decoded, superseded before an output frame showed them)")
 
         # 3b. the same video for a tracked viewer: the eye moves every frame (the one-pass media path)
-        media = MediaContent(vid, model="fisheye:fov=180")
-        media.start(ctx, venue)
-        try:
-            with VenueRenderer(ctx, venue, bakes, linear=False) as vr:
-                media.render_gpu(vr, eye, 0.0)  # warm-up outside the figures
-                ctx.finish()
-                media.close()
-                media = MediaContent(vid, model="fisheye:fov=180")
-                media.start(ctx, venue)
-                _warm_up(ctx, media, vr, eye)
-                s, latency, note = _tracked_run(tmp, eye, run_s, lambda probe, on_frame: run_live(
-                    vr, SceneContent(Scene()), NullOutput(), venue=venue, media=media, fps=30.0, tracker=probe,
-                    duration_s=run_s, on_frame=on_frame))
-            ms = media.stats()
-        finally:
-            media.close()
-        r = _row("the same video for a tracked viewer: FreeD at 60 Hz (pty) moving the eye every frame", res, s,
-                 30.0, latency)
-        r["late"] = _video_late(s, ms)
-        r["targets met"] = "yes" if r["targets met"] == "yes" and _no_dropped(ms) else "no"
-        rows.append(r)
+        (s, latency, note), ms = _media_run(ctx, venue, bakes, vid, eye, lambda vr, media: _tracked_run(
+            tmp, eye, run_s, lambda probe, on_frame: run_live(
+                vr, SceneContent(Scene()), NullOutput(), venue=venue, media=media, fps=30.0, tracker=probe,
+                duration_s=run_s, on_frame=on_frame)))
+        rows.append(_video_row("the same video for a tracked viewer: FreeD at 60 Hz (pty) moving the eye every frame",
+                               res, s, ms, latency))
         notes.append(f"tracked video: {ms['decoded']} frames decoded, {ms['shown']} shown, {ms['late_repeats']} late, "
-                     f"{ms['skipped']} dropped; "
-                     f"{note}")
+                     f"{ms['skipped']} dropped; {note}")
 
         # 4. the reference media path: a numpy map (kept) uploaded, the colour read back, numpy compensation
         media = MediaContent(vid, model="fisheye:fov=180")
@@ -346,11 +340,8 @@ def live_runtime(ctx, cfg) -> list[dict]:
             ms = media.stats()
         finally:
             media.close()
-        r = _row("the same video, numpy-maps media path (reference: map kept and uploaded, colour read back, "
-                 "numpy compensation)", res, s, 30.0)
-        r["late"] = _video_late(s, ms)
-        r["targets met"] = "yes" if r["targets met"] == "yes" and _no_dropped(ms) else "no"
-        rows.append(r)
+        rows.append(_video_row("the same video, numpy-maps media path (reference: map kept and uploaded, colour "
+                               "read back, numpy compensation)", res, s, ms))
         notes.append(f"numpy-maps media path: {ms['decoded']} frames decoded, {ms['shown']} shown, "
                      f"{ms['late_repeats']} late, {ms['skipped']} dropped")
     return [{
