@@ -143,8 +143,6 @@ class JoinedPrimitives:
         return self.joined().take(idx)
 
 
-
-
 def _empty(P: int, lazy: bool = False, **given) -> dict:
     """The fields of ``P`` primitives: ``given`` arrays, zeros for the others (soft: all ramped); with
     ``lazy`` the others are read-only broadcast views of one value (nothing allocated)."""
