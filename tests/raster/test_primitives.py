@@ -198,3 +198,18 @@ def test_by_kind_order_is_the_lexsort_of_kind_and_key(rng):
     for f in dataclasses.fields(ref):
         np.testing.assert_array_equal(getattr(got, f.name), getattr(ref, f.name), err_msg=f.name)
     np.testing.assert_array_equal(pack_primitives(got), pack_primitives(got.joined()))
+
+
+def test_empty_fields_follow_the_record_layout():
+    """_empty makes every field of Primitives, eager (writable zeros, soft all ramped) or lazy (read-only
+    views of the same values)."""
+    from toolkit.raster.primitives import FIELD_SHAPES, FIELDS, INT_FIELDS, SOFT_ALL, _empty
+
+    assert tuple(FIELD_SHAPES) == FIELDS
+    for lazy in (False, True):
+        row = _empty(5, lazy=lazy)
+        for k, shape in FIELD_SHAPES.items():
+            a = row[k]
+            assert a.shape == (5,) + shape and a.dtype == (np.int64 if k in INT_FIELDS else np.float64), k
+            assert np.all(a == (SOFT_ALL if k == "soft" else 0)), k
+            assert a.flags.writeable != lazy, k

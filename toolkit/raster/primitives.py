@@ -143,25 +143,28 @@ class JoinedPrimitives:
         return self.joined().take(idx)
 
 
+#: each field's shape per primitive (the layout of :class:`Primitives`) and the integer fields
+FIELD_SHAPES = dict(kind=(), cap=(4,), n=(3, 3), elen=(3,), det=(), rmin=(), rmax=(), pos=(3, 3), radius=(),
+                    width=(), color=(3, 3), normal=(3, 3), uv=(3, 2), tangent=(2, 3), material=(), flags=(),
+                    key=(), soft=())
+INT_FIELDS = ("kind", "material", "flags", "soft")
+
+
 def _empty(P: int, lazy: bool = False, **given) -> dict:
     """The fields of ``P`` primitives: ``given`` arrays, zeros for the others (soft: all ramped); with
     ``lazy`` the others are read-only broadcast views of one value (nothing allocated)."""
-    if lazy:
-        shapes = dict(kind=(), cap=(4,), n=(3, 3), elen=(3,), det=(), rmin=(), rmax=(), pos=(3, 3), radius=(),
-                      width=(), color=(3, 3), normal=(3, 3), uv=(3, 2), tangent=(2, 3), material=(), flags=(),
-                      key=(), soft=())
-        ints = ("kind", "material", "flags", "soft")
-        return {k: given[k] if k in given else
-                np.broadcast_to((np.int64(SOFT_ALL) if k == "soft" else np.int64(0)) if k in ints else 0.0,
-                                (P,) + shape) for k, shape in shapes.items()}
-    make = dict(kind=lambda: np.zeros(P, np.int64), cap=lambda: np.zeros((P, 4)), n=lambda: np.zeros((P, 3, 3)),
-                elen=lambda: np.zeros((P, 3)), det=lambda: np.zeros(P), rmin=lambda: np.zeros(P),
-                rmax=lambda: np.zeros(P), pos=lambda: np.zeros((P, 3, 3)), radius=lambda: np.zeros(P),
-                width=lambda: np.zeros(P), color=lambda: np.zeros((P, 3, 3)), normal=lambda: np.zeros((P, 3, 3)),
-                uv=lambda: np.zeros((P, 3, 2)), tangent=lambda: np.zeros((P, 2, 3)),
-                material=lambda: np.zeros(P, np.int64), flags=lambda: np.zeros(P, np.int64),
-                key=lambda: np.zeros(P), soft=lambda: np.full(P, SOFT_ALL, np.int64))
-    return {k: given[k] if k in given else f() for k, f in make.items()}
+    out = {}
+    for k, shape in FIELD_SHAPES.items():
+        if k in given:
+            out[k] = given[k]
+            continue
+        dtype = np.int64 if k in INT_FIELDS else np.float64
+        fill = dtype(SOFT_ALL if k == "soft" else 0)
+        if lazy:
+            out[k] = np.broadcast_to(fill, (P,) + shape)
+        else:
+            out[k] = np.full((P,) + shape, fill) if fill else np.zeros((P,) + shape, dtype)
+    return out
 
 
 #: rows per chunk of the per-triangle setup: small enough that a chunk's temporaries stay in the CPU
