@@ -18,14 +18,20 @@ from toolkit.raster.primitives import FLAG_NORMAL, FLAG_TEXTURE, LINE, PARTICLE,
 from toolkit.raster.vec import _unit
 
 
+def _permutation(key) -> np.ndarray | None:
+    """The stable sort order of ``key``, or None where ``key`` is in that order already."""
+    order = np.argsort(key, kind="stable")
+    return order if np.any(order[1:] < order[:-1]) else None
+
+
 def _setup_lines(lines, eye, sort: bool = True) -> Primitives:
     # in key order (the distance of the midpoint, stable), so that build_primitives needs no permutation;
     # ``sort`` False: in the segments' order (the depth mode, whose result does not depend on it)
     if sort:
         seg = lines.segments - eye
-        order = np.argsort(np.linalg.norm(0.5 * (seg[:, 0] + seg[:, 1]), axis=-1), kind="stable")
-    if sort and np.any(order[1:] < order[:-1]):
-        lines = dataclasses.replace(lines, segments=lines.segments[order], colors=lines.colors[order])
+        order = _permutation(np.linalg.norm(0.5 * (seg[:, 0] + seg[:, 1]), axis=-1))
+        if order is not None:
+            lines = dataclasses.replace(lines, segments=lines.segments[order], colors=lines.colors[order])
     A = lines.segments[:, 0] - eye
     B = lines.segments[:, 1] - eye
     n, ln = _unit(np.cross(A, B))
@@ -58,15 +64,14 @@ def _setup_lines(lines, eye, sort: bool = True) -> Primitives:
 
 def _setup_particles(parts, eye, mat, sort: bool = True) -> Primitives:
     # in key order (the nearest distance max(|P| - radius, 0), stable), as _setup_lines (``sort`` False:
-    # in the particles' order). The fields a
-    # particle does not use, and those equal for all of them, are read-only broadcast views (a 50k-star
-    # field's frame allocated and filled ~14 MB of float64 zeros before): what reads them (the GL
-    # packing, the numpy reference) reads them as arrays; a join or a take makes them real
+    # in the particles' order). The fields a particle does not use, and those equal for all of them,
+    # are read-only broadcast views (a 50k-star field's frame allocated and filled ~14 MB of float64
+    # zeros before): what reads them (the GL packing, the numpy reference) reads them as arrays; a join
+    # or a take makes them real
     Pc = parts.centers - eye
     rad, colors = parts.radii, parts.colors
-    if sort:
-        order = np.argsort(np.maximum(np.linalg.norm(Pc, axis=-1) - rad, 0.0), kind="stable")
-    if sort and np.any(order[1:] < order[:-1]):
+    order = _permutation(np.maximum(np.linalg.norm(Pc, axis=-1) - rad, 0.0)) if sort else None
+    if order is not None:
         # the centres' rows permuted: (centres - eye)[order] is centres[order] - eye, value for value
         Pc, rad, colors = Pc[order], rad[order], colors[order]
     p_hat, lp = _unit(Pc)
