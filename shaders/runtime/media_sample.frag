@@ -28,8 +28,8 @@
 // unit 0): it writes the two colour attachments of a CompensationPass slot (linear, signal), so the
 // colour never goes through a texture.
 // For a viewer that holds still the pixel's (s, t, valid) and footprint do not change from one video
-// frame to the next: ST_OUTPUT writes them (two RGBA32F attachments: (s, t, valid, 0), (gx, gy); the
-// second unused with QUAD_FOOTPRINT, where (s, t) is kept as quad_filled made it) and ST_INPUT reads them back (units 5, 6) instead of decoding the
+// frame to the next: ST_OUTPUT writes them (RGBA32F attachments: (s, t, valid, 0), and (gx, gy) but
+// with QUAD_FOOTPRINT, where (s, t) is kept as quad_filled made it) and ST_INPUT reads them back (units 5, 6) instead of decoding the
 // world map and projecting: the same values, so the same bytes (tested), at a texel fetch each instead
 // of ~8 ms a 1280x720 frame.
 #extension GL_ARB_derivative_control : require
@@ -46,7 +46,9 @@ uniform vec4 u_p[4];
 
 #if defined(ST_OUTPUT)
 layout(location = 0) out vec4 o_st;
+#ifndef QUAD_FOOTPRINT
 layout(location = 1) out vec4 o_grad;
+#endif
 #elif defined(COMPENSATE)
 #include "runtime/compensate.glsl"
 layout(binding = 0) uniform sampler2D t_gain;
@@ -62,7 +64,9 @@ layout(location = 0) out vec4 o_out;
 #endif
 #ifdef ST_INPUT
 layout(binding = 5) uniform sampler2D u_st;
+#ifndef QUAD_FOOTPRINT
 layout(binding = 6) uniform sampler2D u_grad;
+#endif
 #endif
 
 #ifdef WORLD_INPUT
@@ -175,7 +179,9 @@ void main() {
 #endif
 #ifdef ST_OUTPUT
     o_st = vec4(r, 0.0);
+#ifndef QUAD_FOOTPRINT
     o_grad = vec4(gx, gy);
+#endif
 #else
 #ifdef QUAD_FOOTPRINT
     vec3 c = media_colour(r.xy);

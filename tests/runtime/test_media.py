@@ -284,6 +284,37 @@ def test_media_on_the_gpu_path_gives_the_numpy_path_frames(gl_ctx, small_venue, 
         mc.close()
 
 
+@pytest.mark.parametrize("spec", ["fisheye:fov=180", "equirect"])
+def test_a_still_viewers_kept_coordinates_give_the_one_pass_bytes(gl_ctx, small_venue, tmp_path, spec):
+    """The kept (s, t) (and, for a 360 model, its kept footprint: textureGrad's) read back on a still
+    viewer's later frames give the one-pass frame's bytes; a dome model keeps no footprint texture."""
+    from toolkit.bake.cache import bake_venue
+    from toolkit.io import write_exr
+    from toolkit.runtime.frames import VenueRenderer
+
+    venue, _ = small_venue("mirror-dome", size=(96, 54))
+    bakes = bake_venue(venue, tmp_path / "bake")
+    media = _smooth_media(64, 32 if spec == "equirect" else 64)
+    path = tmp_path / "m.exr"
+    write_exr(path, {"R": media[..., 0], "G": media[..., 1], "B": media[..., 2]})
+    mc = MediaContent(path, model=spec)
+    mc.start(gl_ctx, venue)
+    eye = np.asarray(venue.viewer.position, float)
+    try:
+        with VenueRenderer(gl_ctx, venue, bakes, dither=False) as vr:
+            for name, world, comp in vr.views():
+                frames = [mc.render_projector(world, eye, comp, name, dither_frame=3).to_numpy() for _ in range(3)]
+                per = mc._per[name]
+                assert per.get("st_at") is not None
+                assert (per.get("grad") is None) == mc.quad_footprint
+                assert frames[0]["coverage"].mean() > 0.2
+                for f in frames[1:]:
+                    for k in ("linear", "coverage", "codes"):
+                        np.testing.assert_array_equal(f[k], frames[0][k])
+    finally:
+        mc.close()
+
+
 def test_mip_chain_matches_gl_mipmaps(gl_ctx, rng):
     """The video planes' mip levels (numpy): the count and sizes GL allocates; each level the 2^k block mean of
     level 0 within the rounding of its levels (closer than llvmpipe's glGenerateMipmap); 1-wide levels average

@@ -444,10 +444,12 @@ class MediaContent:
 
         if per.get("st_fbo") is None:
             h, w = world.shape
-            per["st"], per["grad"] = (self._ctx.texture((w, h), 4, dtype="f4") for _ in range(2))
-            for t in (per["st"], per["grad"]):
-                t.filter = (moderngl.NEAREST, moderngl.NEAREST)
-            per["st_fbo"] = self._ctx.framebuffer([per["st"], per["grad"]])
+            # the footprint texture only where the lookup takes it (not with the quad's own footprint)
+            kept = ("st",) if self.quad_footprint else ("st", "grad")
+            for k in kept:
+                per[k] = self._ctx.texture((w, h), 4, dtype="f4")
+                per[k].filter = (moderngl.NEAREST, moderngl.NEAREST)
+            per["st_fbo"] = self._ctx.framebuffer([per[k] for k in kept])
         self._compensating_program(comp)  # compiles prog_st with it
         self._set_eye(self.prog_st, world, eye)
         per["world"].use(2)
@@ -474,7 +476,8 @@ class MediaContent:
         prog = self._compensating_program(comp, st_input=still)
         if still:
             per["st"].use(5)
-            per["grad"].use(6)
+            if per.get("grad") is not None:
+                per["grad"].use(6)
         else:
             self._set_eye(prog, world, eye)
             per["world"].use(2)
