@@ -213,3 +213,38 @@ def test_empty_fields_follow_the_record_layout():
             assert a.shape == (5,) + shape and a.dtype == (np.int64 if k in INT_FIELDS else np.float64), k
             assert np.all(a == (SOFT_ALL if k == "soft" else 0)), k
             assert a.flags.writeable != lazy, k
+
+
+@pytest.mark.gl
+def test_degenerate_lines_and_particles_are_not_drawn_in_any_order(gl_ctx):
+    """Zero radii, zero-length segments and segments through the eye: the setup drops them (sorted or in
+    the scene's order; a particle around the eye stays), a frame of nothing but them is empty, and beside
+    real ones the depth mode's frame (scene order) is the reference's (sorted) and finite."""
+    from toolkit.projection import parse_model, perspective_map
+    from toolkit.raster import Lines, Material, Particles
+    from toolkit.raster.gl_raster import Rasterizer
+
+    eye = np.array([0.0, 0.0, 1.2])
+    bad_p = Particles(np.array([[3.0, 0.0, 1.2], eye, [2.0, 1.0, 1.5]]), np.array([0.0, 0.3, 0.0]))
+    bad_l = Lines(np.array([[[2.0, 0.0, 1.0], [2.0, 0.0, 1.0]], [eye, [3.0, 0.0, 1.2]],
+                            [eye - [1.0, 0.0, 0.0], eye + [1.0, 0.0, 0.0]]]))
+    good_p = Particles(np.array([[3.0, 0.5, 1.4], [4.0, -0.5, 1.0]]), np.array([0.2, 0.3]))
+    good_l = Lines(np.array([[[3.0, -1.0, 1.0], [3.0, 1.0, 1.4]]]), width_px=2.0)
+    mat = [Material(shading="unlit")]
+    for sort in (True, False):
+        prims = build_primitives(Scene(lines=[bad_l], particles=[bad_p], materials=mat), eye, by_kind=True,
+                                 sort_sprites=sort)
+        assert len(prims) == 1 and prims.kind[0] == 2  # only the particle around the eye (radius 0.3) stays
+    d, v = perspective_map(parse_model("fisheye:fov=180"), (64, 48))
+    d = d @ rh.WORLD_FROM_CAM_X.T
+    zero_r = Particles(bad_p.centers[[0, 2]], bad_p.radii[[0, 2]])
+    only_bad = Scene(lines=[bad_l], particles=[zero_r], materials=mat)
+    mixed = Scene(lines=[bad_l, good_l], particles=[zero_r, good_p], materials=mat)
+    with Rasterizer(gl_ctx, d, v, tile=8) as r:
+        empty = r.render(only_bad, eye, "gpstep", "depth")
+        assert empty.coverage.max() == 0 and (empty.prim_id == -1).all()
+        g = r.render(mixed, eye, "gpstep", "depth")
+        same = rh.same_winner(r, g, ref := rasterize_reference(mixed, d, v, eye, step="gpstep", hsr="depth"))
+    assert np.isfinite(g.color).all() and np.isfinite(g.coverage).all() and np.isfinite(g.depth).all()
+    assert (g.coverage > 0.5).sum() > 20  # the real line and particles are drawn
+    assert np.abs(g.coverage - ref.coverage).max() <= 1e-3 and same.mean() >= 0.999
