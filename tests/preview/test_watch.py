@@ -83,6 +83,34 @@ def _leaves(tree) -> list:
     return [float(tree)] if isinstance(tree, (int, float)) else []
 
 
+def test_a_change_is_loaded_once_it_holds_still():
+    """A stamp is handed out once it is seen at two polls in a row: a save in progress (a new stamp
+    at every poll: truncated, then written) is not read half-way, a vanished file never, and a file
+    that has not changed since it was loaded (or refused) is not loaded again."""
+    from toolkit.preview.watch import _Settled
+
+    s = _Settled()
+    polls = [(1, 10), (1, 10), (1, 10),          # start: loaded at the second poll, once
+             (2, 0), (3, 500), (3, 500),         # truncated, then written: only the written one
+             None, None, (3, 500), (3, 500),     # renamed away and back unchanged: not again
+             (4, 7), (4, 7), (5, 9), (4, 7), (4, 7),  # a passing stamp: nothing new to load
+             (5, 9), (5, 9), (4, 7), (4, 7)]  # the old one back after another was loaded: again
+    got = [stamp for stamp in polls if s.ready(stamp)]
+    assert got == [(1, 10), (3, 500), (4, 7), (5, 9), (4, 7)]
+
+
+def test_watch_stamp_sees_a_rewrite(tmp_path):
+    """The stamp changes when a save changes the file's size or time (what the watch polls)."""
+    from toolkit.preview.watch import _stamp
+
+    p = tmp_path / "v.json"
+    assert _stamp(p) is None
+    p.write_text("{}")
+    a = _stamp(p)
+    p.write_text("{ }")
+    assert _stamp(p) != a and _stamp(p) == _stamp(p)
+
+
 @pytest.mark.slow
 def test_watch_keeps_going_after_a_broken_save(venues, tmp_path):
     from toolkit.preview.watch import watch_venue
@@ -103,7 +131,7 @@ def test_watch_keeps_going_after_a_broken_save(venues, tmp_path):
 
     ups = watch_venue(path, output=tmp_path / "p.png", bake_dir=tmp_path / "bake", scale=1.0, png=False,
                       view_size=(48, 48), surface_vertices=1500,
-                      max_updates=2, on_update=edit, log=logs.append, poll_s=0.02)
+                      max_updates=2, on_update=edit, log=logs.append, poll_s=0.05)
     assert len(ups) == 2 and ups[1]["rebaked"] == []
     broken = [m for m in logs if m.startswith("watch: ") and "keeping the last preview" in m]
     assert len(broken) == 1 and "venue.json" in broken[0]

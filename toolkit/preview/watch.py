@@ -1,6 +1,8 @@
 """``vstk preview --watch``: re-run the preview whenever the venue file changes.
 
-The file is polled (its size and modification time); on a change it is reloaded and the preview
+The file is polled (its size and modification time); on a change that has held still for one poll
+(a save being written shows a new stamp at every poll, and a truncated-then-written file is never
+read between the two) it is reloaded and the preview
 rebuilt with the same bake folder, so only the projectors whose cache key changed are re-baked (the
 key covers the venue geometry and that projector's own spec: editing one projector's pose re-bakes
 it alone; editing the viewer or the content re-bakes nothing). A file that does not load (a save
@@ -29,6 +31,25 @@ def _stamp(path: Path):
     return (st.st_mtime_ns, st.st_size)
 
 
+class _Settled:
+    """Which polled stamps to load: a new one once it has held still for one poll.
+
+    ``ready(stamp)`` is true the first time a stamp (other than the last loaded) is seen at two
+    polls in a row; a file being written (a new stamp each poll) or gone (``None``) is not ready.
+    """
+
+    def __init__(self):
+        self.seen = None    # the stamp at the previous poll
+        self.loaded = None  # the stamp last handed out (loaded, or refused as broken)
+
+    def ready(self, stamp) -> bool:
+        still, self.seen = stamp is not None and stamp == self.seen, stamp
+        if still and stamp != self.loaded:
+            self.loaded = stamp
+            return True
+        return False
+
+
 def watch_venue(path, *, output, eye=None, content=None, effects=None, scale=0.25, bake_dir=None,
                 contrast=None, html=None, png: bool = True, poll_s: float = 0.2, max_updates: int | None = None,
                 on_update=None, log=print, **build_kw) -> list[dict]:
@@ -52,14 +73,12 @@ def _watch(path, output, eye, content, effects, scale, bake_dir, contrast, html,
 
     path = Path(path)
     updates: list[dict] = []
-    last = None
+    changes = _Settled()
     keep: dict = {}  # the PNG's 3D scene, updated in place from one save to the next
     log(f"watch: {path} (Ctrl-C to stop)")
     try:
         while max_updates is None or len(updates) < max_updates:
-            stamp = _stamp(path)
-            if stamp is not None and stamp != last:
-                last = stamp
+            if changes.ready(_stamp(path)):
                 t0 = time.perf_counter()
                 try:
                     venue = load_venue(path)
