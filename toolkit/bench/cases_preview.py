@@ -141,7 +141,7 @@ def watch_updates(cfg) -> dict:
                 path.write_text(yaml.safe_dump(d) + "#" * k[0])
 
             ups = watch_venue(path, output=tmp / "p.png", bake_dir=tmp / "bake", scale=scale, max_updates=n + 1,
-                              on_update=edit, poll_s=0.01, log=lambda s: None)
+                              on_update=edit, log=lambda s: None)  # the default poll, as users get
         steady = ups[1:]  # the first update bakes from nothing and builds the 3D scene and the figure
         secs = [1e3 * u["seconds"] for u in steady]
         med = statistics.median(secs)

@@ -333,7 +333,10 @@ class Scene3D:
             pos, focal, up = viewer_camera(prev)
             angle = view_angle or 100.0
         else:
-            pos, focal, up = overview_camera(prev, self.size)
+            # the surface points' bounds, once per preview shown (7 ms a shot at 107k points)
+            if getattr(self, "_overview", (None,))[0] is not prev:
+                self._overview = (prev, overview_camera(prev, self.size))
+            pos, focal, up = self._overview[1]
             angle = view_angle or 30.0
         cam = self.pl.renderer.GetActiveCamera()
         cam.SetPosition(*pos)

@@ -40,10 +40,13 @@ class _Settled:
 
     def __init__(self):
         self.seen = None    # the stamp at the previous poll
+        self.since = None   # perf_counter() at the poll that first saw it (the update's clock starts there)
         self.loaded = None  # the stamp last handed out (loaded, or refused as broken)
 
     def ready(self, stamp) -> bool:
-        still, self.seen = stamp is not None and stamp == self.seen, stamp
+        still = stamp is not None and stamp == self.seen
+        if not still:
+            self.seen, self.since = stamp, time.perf_counter()
         if still and stamp != self.loaded:
             self.loaded = stamp
             return True
@@ -51,7 +54,7 @@ class _Settled:
 
 
 def watch_venue(path, *, output, eye=None, content=None, effects=None, scale=0.25, bake_dir=None,
-                contrast=None, html=None, png: bool = True, poll_s: float = 0.2, max_updates: int | None = None,
+                contrast=None, html=None, png: bool = True, poll_s: float = 0.02, max_updates: int | None = None,
                 on_update=None, log=print, **build_kw) -> list[dict]:
     """Watch ``path``; returns the updates made (``max_updates`` of them, or until Ctrl-C).
 
@@ -79,7 +82,8 @@ def _watch(path, output, eye, content, effects, scale, bake_dir, contrast, html,
     try:
         while max_updates is None or len(updates) < max_updates:
             if changes.ready(_stamp(path)):
-                t0 = time.perf_counter()
+                t0 = changes.since  # the wait for the save to hold still counts
+                settle = time.perf_counter() - t0
                 try:
                     venue = load_venue(path)
                     out = run_preview(venue, output=output, eye=eye, content=content, effects=effects, scale=scale,
@@ -89,7 +93,7 @@ def _watch(path, output, eye, content, effects, scale, bake_dir, contrast, html,
                     log(f"watch: {exc} (keeping the last preview)")
                     continue
                 dt = time.perf_counter() - t0
-                stages = dict(out["preview"].timings_s)
+                stages = {"settle_s": settle, **out["preview"].timings_s}
                 stages.update(out.get("timings_s", {}))
                 upd = {"seconds": dt, "rebaked": out["preview"].rebaked, "preview": out["preview"], "stages_s": stages}
                 updates.append(upd)
