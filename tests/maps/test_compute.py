@@ -73,3 +73,30 @@ def test_viewer_at_a_lit_surface_point_masks_that_pixel(small_venue, tmp_path):
     pm = res.projectors[0]
     assert not pm.valid[13, 20] and (pm.dirs[13, 20] == 0).all()
     assert np.isfinite(pm.dirs).all() and (pm.dirs[~pm.valid] == 0).all()  # the wall is seen edge-on
+
+
+def test_occlusion_is_cast_only_where_surfaces_can_hide_each_other(small_venue, tmp_path):
+    """As `vstk plan` says: no occlusion ray cast where no surface can hide another from the eye (one
+    dome, a convex room, the eye inside), and the masks are those the cast gives there; it runs in a
+    room with pillars, and for an eye outside the convex region."""
+    from toolkit.bake.raycast import occluded
+    from toolkit.bake.scene import build_trace_scene
+    from toolkit.maps.viewer import viewer_map
+
+    for name, eye, cast in (("mirror-dome", None, False), ("cave", None, False), ("room-mapping", None, True),
+                            ("mirror-dome", [0.0, 0.0, 4.0], True)):
+        venue, _ = small_venue(name, size=(48, 27))
+        bakes = bake_venue(venue, tmp_path / f"bake-{name}")
+        reset_counters()
+        res = compute_maps(venue, bakes, eye=eye)
+        n = len(venue.projectors)
+        assert COUNTERS["occlusion"] == (n if cast else 0), name
+        assert ("occlusion" in res.skipped) == (not cast) and (cast or "hide" in res.skipped["occlusion"])
+        scene = build_trace_scene(venue, with_mirrors=False)
+        for pm, e in zip(res.projectors, bakes.projectors):
+            b = e.bake
+            _, valid = viewer_map(b.world_position, b.hit, res.eye, normals=b.surface_normal)
+            hidden = np.zeros_like(valid)
+            hidden[valid] = occluded(scene, res.eye, b.world_position[valid])
+            assert (pm.valid == (valid & ~hidden)).all(), (name, eye)  # skipped: the cast hides nothing either
+            assert (pm.dirs[~pm.valid] == 0).all()

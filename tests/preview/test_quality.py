@@ -149,6 +149,30 @@ def test_illuminance_of_a_dome_and_a_wall(tmp_path, venues):
     assert uniformity(lux, np.ones(lux.shape, bool)) == pytest.approx((corner / centre) ** 3, rel=1e-6)
 
 
+def test_angular_density_is_the_projected_footprint():
+    """The determinant form equals the definition: the footprint projected onto the plane normal to
+    the eye's ray, over the distance (a_u = (I - r r^T) du / |S - O|), on random footprints,
+    near-radial ones included (where the projection cancels almost everything); both are float64."""
+    rng = np.random.default_rng(7)
+    n = 4000
+    pts = rng.normal(size=(n, 3)) * 3.0
+    eye = np.array([0.3, -0.2, 1.1])
+    du = rng.normal(size=(n, 3)) * 1e-3
+    dv = rng.normal(size=(n, 3)) * 1e-3
+    rel = pts - eye
+    r = rel / np.linalg.norm(rel, axis=1, keepdims=True)
+    du[:50] = r[:50] * 1e-3 + rng.normal(size=(50, 3)) * 1e-7  # nearly along the ray: a thin sliver seen
+    dist = np.linalg.norm(rel, axis=1)
+    au = (du - np.sum(du * r, 1)[:, None] * r) / dist[:, None]
+    av = (dv - np.sum(dv * r, 1)[:, None] * r) / dist[:, None]
+    want = (np.pi / 180.0) / np.sqrt(np.linalg.norm(np.cross(au, av), axis=1))
+    pd, ok = angular_density(pts, du, dv, eye)
+    assert ok.all()
+    np.testing.assert_allclose(pd[50:], want[50:], rtol=1e-12)
+    np.testing.assert_allclose(pd[:50], want[:50], rtol=1e-6)  # the definition loses digits there
+    assert pd[:50].min() > 10 * np.median(pd)  # a sliver: many pixels per degree
+
+
 def test_angular_density_masks_the_eye_itself():
     pd, ok = angular_density(np.zeros((1, 3)), np.array([[0.01, 0, 0]]), np.array([[0, 0.01, 0]]), np.zeros(3))
     assert not ok[0] and pd[0] == 0.0 and np.isfinite(pd).all()

@@ -21,6 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from toolkit.counters import COUNTERS
+from toolkit.raster.vec import _planes, _dot, _length
 
 
 def smoothstep(x):
@@ -85,35 +86,45 @@ class CoverageLocator:
             self.max_footprint = 0.0
 
     def _diff(self, wp, axis):
+        # column math (toolkit.raster.vec): the same differences and tests as row-wise norms and
+        # einsums, without numpy's slow reductions over a last axis of 3 (0.25 against 0.1 s a
+        # 1920x1080 bake)
         hit, sid = self.hit, self.surface_id
-        fwd = np.zeros_like(wp)
-        bwd = np.zeros_like(wp)
-        okf = np.zeros(hit.shape, dtype=bool)
-        okb = np.zeros(hit.shape, dtype=bool)
         a = tuple(slice(None, -1) if k == axis else slice(None) for k in range(2))
         b = tuple(slice(1, None) if k == axis else slice(None) for k in range(2))
+        step = wp[b] - wp[a]  # S(next) - S(this): the forward difference of a, the backward one of b
         same = hit[a] & hit[b] & (sid[a] == sid[b])
-        fwd[a] = wp[b] - wp[a]
-        okf[a] = same
-        bwd[b] = wp[b] - wp[a]
-        okb[b] = same
-        nf = np.where(okf, np.linalg.norm(fwd, axis=-1), np.inf)
-        nb = np.where(okb, np.linalg.norm(bwd, axis=-1), np.inf)
+        length = _length(_planes(step))
         if self.normals is not None:
             # a step to a neighbour must run along the surface (within 30 degrees of the tangent
             # plane); a jump in depth on the same mesh (a pillar in front of a wall) must not count
-            n = np.asarray(self.normals, dtype=np.float64)
-            okf &= np.abs(np.einsum("...i,...i->...", fwd, n)) <= 0.5 * nf
-            okb &= np.abs(np.einsum("...i,...i->...", bwd, n)) <= 0.5 * nb
-            nf = np.where(okf, nf, np.inf)
-            nb = np.where(okb, nb, np.inf)
+            n = _planes(self.normals)
+            st = _planes(step)
+            okf_a = same & (np.abs(_dot(st, (n[0][a], n[1][a], n[2][a]))) <= 0.5 * length)
+            okb_b = same & (np.abs(_dot(st, (n[0][b], n[1][b], n[2][b]))) <= 0.5 * length)
+        else:
+            okf_a = okb_b = same
+        okf = np.zeros(hit.shape, dtype=bool)
+        okb = np.zeros(hit.shape, dtype=bool)
+        okf[a] = okf_a
+        okb[b] = okb_b
+        nf = np.full(hit.shape, np.inf)
+        nb = np.full(hit.shape, np.inf)
+        nf[a] = np.where(okf_a, length, np.inf)
+        nb[b] = np.where(okb_b, length, np.inf)
         # both sides within a factor 2 of each other: a smooth surface, use the central difference
         central = okf & okb & (nf <= 2.0 * nb) & (nb <= 2.0 * nf)
         use_f = ~central & okf & (nf <= nb)
         use_b = ~central & okb & ~use_f
-        out = np.where(central[..., None], 0.5 * (fwd + bwd), 0.0)
-        out = np.where(use_f[..., None], fwd, out)
-        return np.where(use_b[..., None], bwd, out)
+        out = np.zeros_like(wp)
+        fwd = np.zeros_like(wp)
+        fwd[a] = step
+        bwd = np.zeros_like(wp)
+        bwd[b] = step
+        np.multiply(0.5, fwd + bwd, out=out, where=central[..., None])
+        np.copyto(out, fwd, where=use_f[..., None])
+        np.copyto(out, bwd, where=use_b[..., None])
+        return out
 
     def _pick(self, points, surface_id, normals, kk: int, bound: float):
         """The nearest acceptable lit sample among the ``kk`` nearest of each point: ``(ok, row, col,

@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from toolkit.bake.raycast import occluded
+from toolkit.counters import COUNTERS
 from toolkit.io import write_exr
 from toolkit.maps.blend import blend_weights
 from toolkit.maps.viewer import _eye, brightness_mask, viewer_map
@@ -122,7 +123,10 @@ def compute_maps(venue, bakes, eye=None, *, occlusion: bool = True, scene=None) 
     eye : (3,) float, metres, optional
     occlusion : bool
         Also mask points hidden from the eye by another surface (one ray per pixel; the GL pass
-        :class:`toolkit.maps.gl_pass.ViewerMapPass` does not do this).
+        :class:`toolkit.maps.gl_pass.ViewerMapPass` does not do this). Skipped, as ``vstk plan``
+        says, where no surface can hide another from this eye
+        (:func:`toolkit.maps.eye_depth.occlusion_reason`: one dome or sphere, a convex room, the
+        eye inside): ``skipped["occlusion"]`` says why.
     scene : TraceScene, optional
         The surfaces for the occlusion test (``build_trace_scene(venue, with_mirrors=False)``); pass
         it to reuse it across viewer moves instead of rebuilding it on every call.
@@ -132,6 +136,13 @@ def compute_maps(venue, bakes, eye=None, *, occlusion: bool = True, scene=None) 
     blist = _bake_list(bakes)
     by_name = {p.name: p for p in venue.projectors}
     result = MapsResult(eye=eye, projectors=[], warnings=viewer_outside_messages(venue, eye))
+    if occlusion:
+        from toolkit.maps.eye_depth import occlusion_reason
+
+        occ_skip = occlusion_reason(venue, eye)
+        if occ_skip is not None:
+            result.skipped["occlusion"] = occ_skip
+            occlusion = False
     if not occlusion:
         scene = None
     elif scene is None:
@@ -145,6 +156,7 @@ def compute_maps(venue, bakes, eye=None, *, occlusion: bool = True, scene=None) 
     for b in blist:
         dirs, valid = viewer_map(b.world_position, b.hit, eye, normals=b.surface_normal)
         if scene is not None and valid.any():
+            COUNTERS["occlusion"] += 1
             hidden = np.zeros_like(valid)
             hidden[valid] = occluded(scene, eye, b.world_position[valid])
             valid &= ~hidden

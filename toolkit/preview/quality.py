@@ -10,7 +10,10 @@ blend's :class:`toolkit.maps.blend.CoverageLocator` computes them) gives, per pi
   pixel's footprint is (1 = square pixels land square);
 - ``px_per_deg``: the same footprint seen from the eye O: ``a = (I - r r^T) dS / |S - O|`` (radians
   per pixel, ``r`` the unit ray from the eye), ``px_per_deg = (pi / 180) / sqrt(|a_u x a_v|)``,
-  against :data:`ACUITY_PX_PER_DEG` (1 arcminute);
+  against :data:`ACUITY_PX_PER_DEG` (1 arcminute). Computed as ``|a_u x a_v| =
+  |det(dS/du, dS/dv, S - O)| / |S - O|^3``: both projections lie in the plane normal to ``r``, so
+  their cross product is ``r`` times its component along ``r``, and removing multiples of ``r`` from
+  two columns of a determinant does not change it (no projection, no cancellation);
 - ``incidence_deg``: the angle between the arriving light (from the mirror point, or the projector)
   and the surface normal.
 
@@ -23,11 +26,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from toolkit.raster.vec import _ccross, _planes, _dot, _length
+
 ACUITY_PX_PER_DEG = 60.0  # 1 arcminute visual acuity
-
-
-def _cross(a, b):
-    return np.cross(a, b)
 
 
 def footprint_figures(du: np.ndarray, dv: np.ndarray):
@@ -37,10 +38,9 @@ def footprint_figures(du: np.ndarray, dv: np.ndarray):
     >>> round(float(pm[0]), 4), round(float(st[0]), 4)
     (70.7107, 2.0)
     """
-    a = np.sum(du * du, -1)
-    b = np.sum(du * dv, -1)
-    c = np.sum(dv * dv, -1)
-    area = np.linalg.norm(_cross(du, dv), axis=-1)
+    u, v = _planes(du), _planes(dv)
+    a, b, c = _dot(u, u), _dot(u, v), _dot(v, v)
+    area = _length(_ccross(u, v))
     ok = area > 1e-18
     half_tr = 0.5 * (a + c)
     disc = np.sqrt(np.maximum(0.25 * (a - c) ** 2 + b * b, 0.0))
@@ -53,14 +53,22 @@ def footprint_figures(du: np.ndarray, dv: np.ndarray):
 
 
 def angular_density(points, du, dv, eye):
-    """``(px_per_deg, ok)``: pixels per degree of a footprint ``du, dv`` at ``points`` seen from ``eye``."""
-    rel = np.asarray(points, dtype=np.float64) - np.asarray(eye, dtype=np.float64)
-    dist = np.linalg.norm(rel, axis=-1)
+    """``(px_per_deg, ok)``: pixels per degree of a footprint ``du, dv`` at ``points`` seen from ``eye``.
+
+    The seen area ``|a_u x a_v| = |det(du, dv, S - O)| / |S - O|^3`` (see the module's docstring).
+
+    >>> pd, ok = angular_density(np.array([[0.0, 0, 2]]), np.array([[0.01, 0, 0]]), np.array([[0, 0.01, 0]]),
+    ...                          np.zeros(3))
+    >>> round(float(pd[0]), 4)  # 0.005 rad a pixel each way: (pi / 180) / 0.005
+    3.4907
+    """
+    e = np.asarray(eye, dtype=np.float64).reshape(3)
+    p = _planes(points)
+    rel = (p[0] - e[0], p[1] - e[1], p[2] - e[2])
+    dist = _length(rel)
     ok = dist > 1e-9
-    r = rel / np.where(ok, dist, 1.0)[..., None]
-    au = (du - np.sum(du * r, -1)[..., None] * r) / np.where(ok, dist, 1.0)[..., None]
-    av = (dv - np.sum(dv * r, -1)[..., None] * r) / np.where(ok, dist, 1.0)[..., None]
-    area = np.linalg.norm(_cross(au, av), axis=-1)
+    d = np.where(ok, dist, 1.0)
+    area = np.abs(_dot(_ccross(_planes(du), _planes(dv)), rel)) / (d * d * d)
     ok &= area > 1e-24
     return np.where(ok, (np.pi / 180.0) / np.sqrt(np.where(ok, area, 1.0)), 0.0), ok
 

@@ -45,6 +45,13 @@ def _unit(v):
 # the row-wise formulation it replaced, so that the results are bit-identical to it.
 
 
+def _planes(a):
+    """``(x, y, z)`` views of an ``(..., 3)`` array, as float64, for any leading shape (a picture's
+    planes; the column functions below work elementwise; :func:`_columns` copies ``(n, 3)`` rows)."""
+    a = np.asarray(a, dtype=np.float64)
+    return a[..., 0], a[..., 1], a[..., 2]
+
+
 def _dot(a, b):
     """``a . b`` of column triples, summed as ``np.einsum`` sums a last axis of 3: ``(x + z) + y``."""
     r = a[0] * b[0]
