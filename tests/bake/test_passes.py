@@ -196,3 +196,27 @@ def test_kannala_brandt_fisheye_venue_bakes(small_venue):
     assert 35.0 < b.stats()["hit_pct"] < 55.0
     u = np.argwhere(b.hit)
     assert abs(u[:, 1].mean() - 79.5) < 2 and abs(u[:, 0].mean() - 44.5) < 2  # centred on the principal point
+
+
+@pytest.mark.parametrize("geometry", ["exact", "mesh"])
+def test_a_bake_traced_on_threads_is_the_serial_bake_to_the_bit(small_venue, monkeypatch, geometry):
+    """From PARALLEL_RAYS rays on, the rays are traced in one part per core on threads (here from 1000
+    rays on, two threads, twelve parts): every pass is the serial trace's, bit for bit, and the progress reaches 1."""
+    import toolkit.bake.passes as passes
+    from toolkit.bake.scene import build_trace_scene
+
+    venue, _ = small_venue("mirror-dome", size=(160, 90))
+    p = venue.projectors[0]
+    monkeypatch.setattr(passes, "PARALLEL_RAYS", 1 << 40)
+    serial = bake_projector(venue, p, scene=build_trace_scene(venue, geometry=geometry))
+    monkeypatch.setattr(passes, "PARALLEL_RAYS", 1000)
+    monkeypatch.setattr("os.cpu_count", lambda: 2)
+    # two threads holding 2400 rays at most together: 12 parts of 1200, queued
+    monkeypatch.setattr(passes, "CHUNK_RAYS", 2400)
+    seen = []
+    threaded = bake_projector(venue, p, scene=build_trace_scene(venue, geometry=geometry), progress=seen.append)
+    assert seen and seen[-1] == 1.0 and seen == sorted(seen) and len(seen) == 12
+    assert serial.hit.mean() > 0.3
+    for f in ("world_position", "surface_normal", "surface_id", "path_length", "status", "hit", "mirror_normal"):
+        a, b = getattr(serial, f), getattr(threaded, f)
+        assert (a is None and b is None) or np.array_equal(a, b), f

@@ -169,3 +169,35 @@ def test_joint_mesh_cast_matches_a_cast_per_mesh_in_one_cast_per_bounce(small_ve
     joint_key = projector_key(venue, p, opts)
     monkeypatch.setattr(cache, "mesh_shapes", lambda *a: 1)
     assert projector_key(venue, p, opts) != joint_key
+
+
+def test_joint_cast_recasts_each_rejected_ray_past_its_own_hit():
+    """A refined hit at t <= T_MIN is cast again from past it, twice at most, and every retry
+    casts the rays still rejected by *their own* index (a second retry once took the first retry's
+    subset positions as ray indices: another ray's origin), pushed past their own last hit."""
+    from toolkit.bake import raycast as rc
+
+    n = 6
+    origins = np.arange(n, dtype=np.float64)[:, None] * np.array([1.0, 0.0, 0.0])
+    dirs = np.tile([0.0, 0.0, 1.0], (n, 1))
+    script = [np.array([0, 1, 0, 1, 1, 0], bool), np.array([0, 1, 0], bool), np.array([0], bool)]
+    calls = []
+
+    class Fake:
+        def _cast(self, o, d, push):
+            k = len(calls)
+            calls.append((o[:, 0].copy(), push.copy()))
+            m = o.shape[0]
+            rejected = script[k]
+            t = np.where(rejected, np.inf, 10.0 * (k + 1) + o[:, 0])  # which cast answered, which ray
+            hit = ~rejected
+            t_abs = np.where(rejected, 0.5 * (k + 1) + o[:, 0], 0.0)
+            return (t, np.where(hit, 0, -1), np.zeros((m, 3)), np.zeros(m, np.int64), np.zeros((m, 2)), hit,
+                    rejected, t_abs)
+
+    t, k, _n, _f, _uv, hit = rc.MeshGroup.cast(Fake(), origins, dirs)
+    assert [list(c[0]) for c in calls] == [[0, 1, 2, 3, 4, 5], [1, 3, 4], [3]]  # each ray's own origin
+    np.testing.assert_allclose(calls[1][1], 0.5 + np.array([1, 3, 4]) + rc._EPS_PUSH)
+    np.testing.assert_allclose(calls[2][1], 1.0 + 3 + rc._EPS_PUSH)  # past its own second hit
+    np.testing.assert_allclose(t, [10, 21, 12, 33, 24, 15])
+    assert hit.all() and (k == 0).all()

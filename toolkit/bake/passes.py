@@ -88,20 +88,50 @@ class ProjectorBake:
         return names + ["path_length", "surface_id"]
 
 
-# rays traced at once: a 1920x1080 projector is one chunk (one Embree cast per bounce for all its
-# pixels, ~1.5 GB at the peak); larger pictures are split to bound the memory
+# rays traced at once: a 1920x1080 projector is at most one chunk (one Embree cast per bounce for all
+# its pixels, ~1.5 GB at the peak); larger pictures are split to bound the memory
 CHUNK_RAYS = 1 << 21
+# from this many rays on, the rays are split in one part per core (at least), traced on threads: the
+# trace is numpy on whole arrays (which runs without the GIL) around Embree's casts (threaded on their
+# own), so the parts overlap; every ray is traced on its own, so the result is the same to the bit
+PARALLEL_RAYS = 1 << 17
 
 
 def _trace_chunked(scene, o, d, v, *, max_bounces, require_mirror, progress=None):
+    import os
+    from concurrent.futures import ThreadPoolExecutor, as_completed
+
     n = o.shape[0]
-    parts = []
-    for start in range(0, n, CHUNK_RAYS):
-        stop = min(n, start + CHUNK_RAYS)
-        parts.append(trace(scene, o[start:stop], d[start:stop], max_bounces=max_bounces,
-                           require_mirror=require_mirror, valid=v[start:stop]))
-        if progress is not None:
-            progress(stop / n)
+    workers = min(os.cpu_count() or 1, 8) if n >= PARALLEL_RAYS else 1
+    # as many parts as cores, or more: the `workers` parts traced at once hold CHUNK_RAYS rays at
+    # most together (the memory peak of one serial chunk)
+    count = max(workers, -(-n // max(1, CHUNK_RAYS // workers)))
+    bounds = np.linspace(0, n, count + 1).astype(np.int64)
+    spans = [(int(a), int(b)) for a, b in zip(bounds[:-1], bounds[1:]) if b > a]
+
+    def one(span):
+        a, b = span
+        return trace(scene, o[a:b], d[a:b], max_bounces=max_bounces, require_mirror=require_mirror, valid=v[a:b])
+
+    if len(spans) > 1 and workers > 1:
+        scene.prepare()  # the Embree scenes built once, before the threads share them
+    if len(spans) <= 1 or workers == 1:
+        parts = []
+        for span in spans or [(0, n)]:
+            parts.append(one(span))
+            if progress is not None:
+                progress(span[1] / n if n else 1.0)
+    else:
+        done = 0
+        parts = [None] * len(spans)
+        with ThreadPoolExecutor(max_workers=workers, thread_name_prefix="vstk-trace") as pool:
+            futures = {pool.submit(one, span): i for i, span in enumerate(spans)}
+            for fut in as_completed(futures):
+                i = futures[fut]
+                parts[i] = fut.result()
+                done += spans[i][1] - spans[i][0]
+                if progress is not None:
+                    progress(done / n)
     if len(parts) == 1:
         return parts[0]
     return type(parts[0])(*(np.concatenate(field_parts, axis=0) for field_parts in zip(*parts)))
@@ -112,7 +142,8 @@ def bake_rays(scene: TraceScene, world_from_projector, rays: LensRays, *, name: 
               progress=None) -> ProjectorBake:
     """Trace precomputed lens rays; the timing-friendly core of :func:`bake_projector`.
 
-    ``progress(fraction)`` is called after each chunk of :data:`CHUNK_RAYS` rays.
+    ``progress(fraction)`` is called after each part of the rays (at most :data:`CHUNK_RAYS` each;
+    one a core from :data:`PARALLEL_RAYS` rays on, traced on threads).
     """
     t0 = time.perf_counter()
     height, width = rays.valid.shape

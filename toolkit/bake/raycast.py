@@ -12,6 +12,7 @@ masked ray holds zeros, never NaN.
 
 from __future__ import annotations
 
+import threading
 import time
 from dataclasses import dataclass, field
 from typing import NamedTuple
@@ -153,6 +154,16 @@ class TraceScene:
     mirrors: list = field(default_factory=list)
     _groups: dict = field(default_factory=dict, init=False, repr=False, compare=False)
 
+    def prepare(self) -> "TraceScene":
+        """Build now what a first :func:`trace` builds on demand (the joint mesh group, or each
+        mesh's own Embree scene), so that traces on several threads share it instead of racing."""
+        shapes = list(self.surfaces) + list(self.mirrors)
+        if shapes and self.mesh_group(shapes) is None:
+            for x in shapes:
+                if isinstance(x, MeshShape):
+                    x._raycasting_scene()
+        return self
+
     def mesh_group(self, shapes) -> "MeshGroup | None":
         """The :class:`MeshGroup` of the mesh shapes among ``shapes`` (built once per shape list)."""
         key = tuple(id(x) for x in shapes)
@@ -189,7 +200,8 @@ class MeshGroup:
         self.face_normals = np.concatenate([m.face_normals for _k, m in meshes], axis=0)
         self.vertex_normals = np.concatenate([m.vertex_normals for _k, m in meshes], axis=0)
         self.v0 = self.vertices[self.faces[:, 0]]
-        self.cast_s = 0.0  # seconds spent in Open3D's cast_rays, summed over calls
+        self.cast_s = 0.0  # seconds spent in Open3D's cast_rays, summed over calls (and threads)
+        self._lock = threading.Lock()
 
     def cast(self, origins: np.ndarray, dirs: np.ndarray):
         """Nearest mesh hit of every ray, refined in float64 as :meth:`MeshShape.cast` does.
@@ -200,16 +212,19 @@ class MeshGroup:
         normal (0); face : (n,) int64 index into the group's faces; uv : (n, 2) float64 barycentrics; hit
         """
         n = origins.shape[0]
-        t, k, fn, face, uv, hit = self._cast(origins, dirs, np.full(n, _EPS_PUSH))
+        *first, rejected, t_abs = self._cast(origins, dirs, np.full(n, _EPS_PUSH))
+        t, k, fn, face, uv, hit = first
         # a nearest hit rejected after refinement (t <= T_MIN: the mesh a ray just left) hides nothing:
         # cast those rays again past it, as a cast per mesh would have found the next mesh behind it
+        todo = np.flatnonzero(rejected)  # indices into all rays
+        push = t_abs[todo] + _EPS_PUSH
         for _retry in range(2):
-            again = np.flatnonzero(self._rejected)
-            if again.size == 0:
+            if todo.size == 0:
                 break
-            r = self._cast(origins[again], dirs[again], self._t32[again] + _EPS_PUSH)
-            for full, part in zip((t, k, fn, face, uv, hit), r):
-                full[again] = part
+            *part, rejected, t_abs = self._cast(origins[todo], dirs[todo], push)
+            for full, p in zip((t, k, fn, face, uv, hit), part):
+                full[todo] = p
+            todo, push = todo[rejected], t_abs[rejected] + _EPS_PUSH
         return t, k, fn, face, uv, hit
 
     def _cast(self, origins, dirs, push):
@@ -218,7 +233,8 @@ class MeshGroup:
         rays = np.concatenate([start, dirs], axis=1).astype(np.float32)
         t0 = time.perf_counter()
         ans = self.scene.cast_rays(o3d.core.Tensor(rays))
-        self.cast_s += time.perf_counter() - t0  # Embree's own share (the benchmark reports it)
+        with self._lock:
+            self.cast_s += time.perf_counter() - t0  # Embree's own share (the benchmark reports it)
         t32 = ans["t_hit"].numpy().astype(np.float64)
         geom = ans["geometry_ids"].numpy().astype(np.int64)
         prim = ans["primitive_ids"].numpy().astype(np.int64)
@@ -232,10 +248,9 @@ class MeshGroup:
         ok = np.abs(denom) > 1e-15
         t = np.where(ok, np.sum((self.v0[face] - origins) * fn, axis=-1) / np.where(ok, denom, 1.0), t32 + push)
         hit = found & (t > T_MIN)
-        self._rejected = found & ~hit
-        self._t32 = np.where(found, t32 + push, 0.0)
+        # (no state on self: bakes of two chunks may cast into one group from two threads)
         return (np.where(hit, t, np.inf), np.where(hit, self.shape_index[g], -1), np.where(hit[:, None], fn, 0.0),
-                face, uv, hit)
+                face, uv, hit, found & ~hit, np.where(found, t32 + push, 0.0))
 
     def shading_normals(self, face: np.ndarray, uv: np.ndarray) -> np.ndarray:
         """Interpolated vertex normals at the hits ``(face, uv)`` of :meth:`cast`."""

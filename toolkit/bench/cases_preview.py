@@ -95,7 +95,7 @@ def bake_paths(ctx, cfg) -> dict:
          "median ms": t["mesh_joint"].median_ms,
          "min–max": f"{t['mesh_joint'].min_ms:.0f}–{t['mesh_joint'].max_ms:.0f}",
          "runs": len(t["mesh_joint"].runs_ms),
-         "notes": (f"of which Embree's cast_rays {joint_cast_ms:.0f} ms a bake (mean); {mesh_diff} pixels another "
+         "notes": (f"of which Embree's cast_rays {joint_cast_ms:.0f} ms a bake (mean, summed over its threads); {mesh_diff} pixels another "
                    "status than a cast per mesh")},
         {"path": f"Embree alone: one cast_rays of the {int(valid.sum())} primary rays into the meshes", "projector": res,
          "median ms": t["embree_primary"].median_ms,
