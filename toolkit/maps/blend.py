@@ -21,6 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from toolkit.counters import COUNTERS
+from toolkit.projection.maps import run_together
 from toolkit.raster.vec import _planes, _dot, _length
 
 
@@ -52,6 +53,20 @@ def _bilinear(img: np.ndarray, u: np.ndarray, v: np.ndarray) -> np.ndarray:
 NEAREST_K = 8
 
 
+#: pictures of this many pixels and more build their locator's parts on threads
+PARALLEL_PIXELS = 1 << 17
+
+
+def _norm(a):
+    """``np.linalg.norm(a, axis=-1)`` of an ``(..., 3)`` array, to the bit (its sum order, (x² + y²) + z²),
+    in plane arithmetic (a third of the time)."""
+    x, y, z = _planes(a)
+    r = x * x
+    r += y * y
+    r += z * z
+    return np.sqrt(r, out=r)
+
+
 @dataclass
 class CoverageLocator:
     """Finds surface points in one projector's picture (sub-pixel), from its bake."""
@@ -69,13 +84,17 @@ class CoverageLocator:
         self.rows, self.cols = np.nonzero(self.hit)
         # a sliding-midpoint tree, not a median-balanced one: 3x faster to build for a 1920x1080 bake's
         # 2M samples (0.66 against 1.9 s; its queries ~10% slower), the same nearest samples
-        self.tree = cKDTree(wp[self.hit], balanced_tree=False, compact_nodes=False) if self.rows.size else None
+        lit = wp[self.hit]
+        tree = (lambda: cKDTree(lit, balanced_tree=False, compact_nodes=False)) if self.rows.size else (lambda: None)
         # Jacobian d S / d (u, v): central differences where both neighbours are lit and agree,
         # else the shorter one-sided difference (the other side crosses a depth discontinuity);
-        # a pixel with no usable neighbour along an axis gets 0 there
-        self.du = self._diff(wp, axis=1)
-        self.dv = self._diff(wp, axis=0)
-        foot = np.maximum(np.linalg.norm(self.du, axis=-1), np.linalg.norm(self.dv, axis=-1))
+        # a pixel with no usable neighbour along an axis gets 0 there. The tree and the two
+        # Jacobian columns are independent: on threads for a large picture (0.65 -> 0.34 s at
+        # 1920x1080 on 2 cores)
+        threads = None if self.hit.size >= PARALLEL_PIXELS else 1
+        self.tree, self.du, self.dv = run_together(tree, lambda: self._diff(wp, axis=1),
+                                                   lambda: self._diff(wp, axis=0), threads=threads)
+        foot = np.maximum(_norm(self.du), _norm(self.dv))
         self.footprint = foot
         # search radius for the k-d tree: the largest footprint, but not beyond 4x the 99.9th
         # percentile (a few pixels straddling a depth jump would make every search slow)

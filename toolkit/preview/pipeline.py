@@ -177,12 +177,10 @@ def _raster_render(ctx, dirs, valid, scene, eye):
 
 def _rasterize_frames(ctx, venue, maps, scene):
     """Content rasterized into each projector's viewer map: ``(raw, compensated)`` linear frames."""
-    from toolkit.runtime.frames import compensate
+    from toolkit.runtime.frames import clean_linear, compensated_linear
 
     raw, comp, coverage = [], [], []
-    by = {p.name: p for p in venue.projectors}
     for pm in maps.projectors:
-        gamma = float(by[pm.name].brightness.gamma)
         if pm.valid.any():
             res = _raster_render(ctx, pm.dirs, pm.valid, scene, maps.eye)
             color = res.color
@@ -190,8 +188,12 @@ def _rasterize_frames(ctx, venue, maps, scene):
         else:
             color = np.zeros(pm.valid.shape + (3,))
             coverage.append(np.zeros(pm.valid.shape))
-        raw.append(compensate(color, pm.valid, None, None, gamma)[0].astype(np.float64))
-        comp.append(compensate(color, pm.valid, pm.brightness, pm.blend_weight, gamma)[0].astype(np.float64))
+        # the linear light only (the signal's gamma is not simulated), through float32 as the frames
+        # a projector is sent
+        lin = clean_linear(color)
+        raw.append(compensated_linear(lin, pm.valid, None, None).astype(np.float32).astype(np.float64))
+        comp.append(compensated_linear(lin, pm.valid, pm.brightness, pm.blend_weight).astype(np.float32)
+                    .astype(np.float64))
     return raw, comp, coverage
 
 

@@ -101,16 +101,21 @@ def pixel_quality(bake, locator, eye, *, seen=None, scale: float = 1.0) -> dict:
     dict with ``px_per_m``, ``stretch``, ``px_per_deg``, ``incidence_deg``, ``valid`` (footprint
     known), ``seen`` (px/deg known).
     """
+    from toolkit.maps.blend import PARALLEL_PIXELS
+    from toolkit.projection.maps import run_together
+
     du, dv = locator.du, locator.dv
-    pm, st, ok = footprint_figures(du, dv)
+    # three independent per-pixel passes: on threads for a large picture
+    (pm, st, ok), (pd, okd), inc = run_together(
+        lambda: footprint_figures(du, dv), lambda: angular_density(bake.world_position, du, dv, eye),
+        lambda: incidence_deg(bake), threads=None if bake.hit.size >= PARALLEL_PIXELS else 1)
     ok &= bake.hit
-    pd, okd = angular_density(bake.world_position, du, dv, eye)
     okd &= ok & (seen if seen is not None else True)
     return {
         "px_per_m": np.where(ok, pm / scale, 0.0),
         "stretch": np.where(ok, st, 0.0),
         "px_per_deg": np.where(okd, pd / scale, 0.0),
-        "incidence_deg": incidence_deg(bake),
+        "incidence_deg": inc,
         "valid": ok,
         "seen": okd,
     }

@@ -8,7 +8,7 @@ from toolkit.projection.base import _size, pixel_centres, small_pages
 from toolkit.projection.spec import parse_model
 
 __all__ = ["perspective_map", "write_map", "read_map", "run_chunks", "thread_count", "CHUNK_PIXELS",
-           "THREADS"]
+           "THREADS", "run_together"]
 
 #: pixels per chunk: small enough that the temporaries of one chunk stay in the CPU caches (a third
 #: less time than 1M-pixel chunks at 4096x4096), large enough that the Python overhead is small
@@ -78,6 +78,24 @@ def run_chunks(count: int, step: int, fn, threads=None) -> None:
     with ThreadPoolExecutor(max_workers=n) as pool:
         for fut in [pool.submit(fn, i0, min(count, i0 + step)) for i0 in starts]:
             fut.result()
+
+
+def run_together(*calls, threads=None) -> list:
+    """Call the zero-argument ``calls`` at once on threads (the last one on this thread) and return
+    their results in order; with one thread (:func:`thread_count`), in turn.
+
+    For independent numpy work on whole arrays (which runs without the GIL): a 1920x1080 bake's
+    footprint Jacobian along each axis and its k-d tree. The first exception is re-raised.
+    """
+    n = min(thread_count(threads), len(calls))
+    if n <= 1:
+        return [c() for c in calls]
+    from concurrent.futures import ThreadPoolExecutor
+
+    with ThreadPoolExecutor(max_workers=n - 1) as pool:
+        futures = [pool.submit(c) for c in calls[:-1]]
+        last = calls[-1]()
+        return [f.result() for f in futures] + [last]
 
 
 def thread_count(threads=None) -> int:

@@ -58,14 +58,25 @@ def compensate(color: np.ndarray, valid: np.ndarray, brightness: np.ndarray | No
     -------
     linear, signal : (H, W, 3) float32 in [0, 1]
     """
-    lin = np.clip(np.nan_to_num(np.asarray(color, dtype=np.float64), nan=0.0, posinf=0.0, neginf=0.0), 0.0, 1.0)
+    lin = compensated_linear(clean_linear(color), valid, brightness, blend_weight)
+    return lin.astype(np.float32), np.power(lin, 1.0 / gamma).astype(np.float32)
+
+
+def clean_linear(color: np.ndarray) -> np.ndarray:
+    """``color`` as float64 in [0, 1], non-finite values 0 (what :func:`compensated_linear` takes)."""
+    return np.clip(np.nan_to_num(np.asarray(color, dtype=np.float64), nan=0.0, posinf=0.0, neginf=0.0), 0.0, 1.0)
+
+
+def compensated_linear(lin: np.ndarray, valid: np.ndarray, brightness: np.ndarray | None,
+                       blend_weight: np.ndarray | None) -> np.ndarray:
+    """The linear light of :func:`compensate` (float64) from :func:`clean_linear` colours, without the
+    gamma (the preview needs no signal, and lights one frame both raw and compensated)."""
     gain = valid.astype(np.float64)
     if brightness is not None:
         gain = gain * np.clip(brightness, 0.0, 1.0)
     if blend_weight is not None:
         gain = gain * np.clip(blend_weight, 0.0, 1.0)
-    lin = lin * gain[..., None]
-    return lin.astype(np.float32), np.power(lin, 1.0 / gamma).astype(np.float32)
+    return lin * gain[..., None]
 
 
 def _hash32(x: np.ndarray) -> np.ndarray:
