@@ -11,9 +11,19 @@
 // loop of the invocation), so one invocation must never walk a 128 x 128 or larger tile alone.
 // SERIAL (tiles of up to SERIAL_CONE_PX = 128 pixels a side, gl_raster.py): one invocation per tile
 // instead, cheaper for small tiles (llvmpipe's workgroup barriers are costly).
+// MERGE: a coarser level from the cones of the one below (one invocation per tile over its coarse x
+// coarse children, O(tiles), not O(pixels)): axis = normalize(sum of the lit children's axes),
+// half-angle = max over them of (angle between the axes + the child's) + 1e-5: a bound, by the
+// triangle inequality on the sphere, of every direction the child cones hold (looser than the
+// pixels' own cone by the children's misalignment); the largest pixel angle is the children's; a
+// spread child spreads the tile. numpy twin: toolkit/raster/binning.py merge_cones.
+// The second vec4's w holds the half-angle before the margin (what a merge starts from).
 #include "projection/common.glsl"
 #ifndef SERIAL
 #define SERIAL 0
+#endif
+#ifndef MERGE
+#define MERGE 0
 #endif
 #define NT 64
 layout(local_size_x = NT) in;
@@ -21,6 +31,11 @@ layout(std430, binding = 0) readonly buffer MapBuf { vec4 map_px[]; };
 layout(std430, binding = 1) readonly buffer Deriv { vec4 deriv[]; };
 layout(std430, binding = 2) writeonly buffer ConesMiter { vec4 cones_miter[]; };
 layout(std430, binding = 3) writeonly buffer ConesPlain { vec4 cones_plain[]; };
+#if MERGE
+layout(std430, binding = 4) readonly buffer ConesBelow { vec4 cones_below[]; };  // the finer level (miter)
+uniform ivec2 ntiles_below;  // its (tx, ty)
+uniform int coarse;          // children a side
+#endif
 uniform ivec2 size;     // map (W, H)
 uniform int tile;       // tile size in pixels
 uniform ivec2 ntiles;   // (tx, ty)
@@ -34,12 +49,50 @@ void write_cone(int t, vec3 axis, float ang, float pmax, bool empty, bool spread
     float g = empty ? -1.0 : (spread ? 3.14159265358979 : ang + margin * pmax);
     if (!empty && g >= 1.5707963267949) g = 3.14159265358979;
     float gc = clamp(g, 0.0, 3.14159265358979);
-    vec4 a = vec4(axis, g), b = vec4(cos(gc), sin(gc), pmax, 0.0);
+    float raw = empty ? -1.0 : (spread ? 3.14159265358979 : ang);
+    vec4 a = vec4(axis, g), b = vec4(cos(gc), sin(gc), pmax, raw);
     if (miter) { cones_miter[2 * t] = a; cones_miter[2 * t + 1] = b; }
     else { cones_plain[2 * t] = a; cones_plain[2 * t + 1] = b; }
 }
 
-#if SERIAL
+#if MERGE
+void main() {
+    int t = int(gl_GlobalInvocationID.x);
+    if (t >= ntiles.x * ntiles.y) return;
+    int ty = t / ntiles.x, tx = t - ty * ntiles.x;
+    int cx1 = min((tx + 1) * coarse, ntiles_below.x), cy1 = min((ty + 1) * coarse, ntiles_below.y);
+    vec3 s = vec3(0.0);
+    float cnt = 0.0, pmax = 0.0;
+    bool spread = false;
+    for (int cy = ty * coarse; cy < cy1; ++cy) {
+        for (int cx = tx * coarse; cx < cx1; ++cx) {
+            int c = cy * ntiles_below.x + cx;
+            vec4 a = cones_below[2 * c], b = cones_below[2 * c + 1];
+            if (b.w < 0.0) continue;  // no lit pixel
+            spread = spread || b.w >= 3.14159;
+            s += a.xyz;
+            cnt += 1.0;
+            pmax = max(pmax, b.z);
+        }
+    }
+    float ls = length(s);
+    vec3 axis = ls > 0.0 ? s / ls : vec3(0.0);
+    spread = spread || ls <= 1e-6 * max(cnt, 1.0);
+    float ang = 0.0;
+    if (!spread) {
+        for (int cy = ty * coarse; cy < cy1; ++cy) {
+            for (int cx = tx * coarse; cx < cx1; ++cx) {
+                int c = cy * ntiles_below.x + cx;
+                vec4 a = cones_below[2 * c], b = cones_below[2 * c + 1];
+                if (b.w >= 0.0) ang = max(ang, vstk_atan2(length(cross(axis, a.xyz)), dot(axis, a.xyz)) + b.w);
+            }
+        }
+        spread = ang >= 3.14159;
+    }
+    write_cone(t, axis, ang + 1e-5, pmax, cnt == 0.0, spread, margins.x, true);
+    write_cone(t, axis, ang + 1e-5, pmax, cnt == 0.0, spread, margins.y, false);
+}
+#elif SERIAL
 // small tiles: one invocation per tile walks its pixels (2 x tile^2 iterations, far below the limit)
 void main() {
     int t = int(gl_GlobalInvocationID.x);

@@ -6,7 +6,7 @@ import pytest
 import raster_helpers as rh
 from tolerances import EDGE_COVERAGE_MEAN, WATERTIGHT_COVERAGE
 from toolkit.raster import Mesh, Particles, Scene, load_scene, rasterize_reference
-from toolkit.raster.binning import coarse_lists, cone_cap_overlap, prim_bins, tile_cones
+from toolkit.raster.binning import coarse_lists, cone_cap_overlap, merge_cones, prim_bins, tile_cones
 from toolkit.raster.gl_raster import Rasterizer, pack_primitives, rasterize
 from toolkit.raster.primitives import build_primitives
 from toolkit.raster.reference import candidate_pairs
@@ -140,7 +140,9 @@ def test_tile_cones_are_conservative(demo, small_map):
 
 @pytest.mark.parametrize("case", ["fisheye 96x72", "rectilinear 300x300"])
 def test_gpu_tile_cones_match_numpy_and_contain_every_direction(gl_ctx, small_map, case):
-    """tile_cones.comp (float32, every level, both margins) against the float64 numpy twin. The
+    """tile_cones.comp (float32, every level, both margins; the coarser levels merged from the finer
+    ones) against the float64 numpy twins (tile_cones, merge_cones), and a merged cone against the
+    cone of its tile's own pixels: the median is at most 30% wider. The
     300x300 rectilinear map has narrow 256-px top tiles of 65536 pixels: more loop iterations than
     llvmpipe lets one invocation run (65535 in all), which a one-invocation-per-tile shader got wrong."""
     from toolkit.raster.binning import MARGIN_MITER_PX
@@ -155,10 +157,18 @@ def test_gpu_tile_cones_match_numpy_and_contain_every_direction(gl_ctx, small_ma
     n_part = 0
     with Rasterizer(gl_ctx, d, v, tile=tile, coarse=coarse) as r:
         assert [lv["px"] for lv in r.levels] == levels
-        for lv in r.levels:
+        twin = {}  # the numpy levels: the finest from the pixels, each coarser merged from the one below
+        for k, lv in enumerate(r.levels):
             for miter, margin in ((True, MARGIN_MITER_PX), (False, 3.5)):
                 g = np.frombuffer(lv[("buf", miter)].read(), np.float32).reshape(lv["ny"], lv["nx"], 2, 4)
-                n = tile_cones(d, v, lv["px"], dgx, dgy, margin)
+                n = tile_cones(d, v, lv["px"], dgx, dgy, margin) if k == 0 else merge_cones(twin[k - 1], coarse, margin)
+                if miter:
+                    twin[k] = n
+                if k > 0:  # a merged cone (which holds every pixel: below) is not much wider than theirs
+                    exact = tile_cones(d, v, lv["px"], dgx, dgy, margin)
+                    both = (exact[..., 0, 3] >= 0) & (n[..., 0, 3] < np.pi)
+                    loose = 1.0 if not both.any() else np.median(n[..., 1, 3][both] / np.maximum(exact[..., 1, 3][both], 1e-9))
+                    assert 1.0 <= loose < 1.3, (lv["px"], loose)
                 np.testing.assert_array_equal(g[..., 0, 3] < 0, n[..., 0, 3] < 0)  # empty tiles
                 full = n[..., 0, 3] >= np.pi - 1e-9
                 np.testing.assert_array_equal(g[..., 0, 3] >= np.pi - 1e-6, full)  # spread tiles

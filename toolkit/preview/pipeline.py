@@ -289,6 +289,7 @@ def _build(v, vs, active, eye, scene, scene_key, scale, bake_dir, view_size, vie
     from toolkit.gl import renderer_string
     from toolkit.maps.blend import CoverageLocator
     from toolkit.maps.compute import compute_maps
+    from toolkit.projection.maps import run_together
 
     t = time.perf_counter()
     tmp = None
@@ -337,53 +338,61 @@ def _build(v, vs, active, eye, scene, scene_key, scale, bake_dir, view_size, vie
     gains = _gain_pictures(maps)
     timings["quality_s"] = time.perf_counter() - t
 
-    # --- light on the surfaces (dense vertex samples)
-    t = time.perf_counter()
-    ss = surface_samples(v, surface_vertices)
-    located = L.locate_all(locators, ss.points, ss.surface_id, ss.normals)
-    pts = L.lit_points(active, lights, bakes, located)  # taps and full-white gain once, for the four lights
-    light_comp, count = L.light_at(active, lights, bakes, located, frames_comp, contrast=contrast, points=pts)
-    light_raw, _ = L.light_at(active, lights, bakes, located, frames_raw, contrast=contrast, points=pts)
-    white_raw, _ = L.light_at(active, lights, bakes, located, [None] * len(bakes), contrast=contrast, points=pts)
-    white_comp, _ = L.light_at(active, lights, bakes, located, gains, contrast=contrast, points=pts)
-    surface = {"light_comp": light_comp, "light_raw": light_raw, "white_raw": white_raw[:, 0],
-               "white_comp": white_comp[:, 0], "count": count, "located": located}
-    surface.update(_surface_quality(quality, maps, located, len(ss.points)))
-    surface["interior"] = _interior_samples(maps, located, count)
-    timings["surfaces_s"] = time.perf_counter() - t
+    # --- light on the surfaces (dense vertex samples) and the audience's view (ray cast from the eye,
+    # the light there, against the content from the eye): independent, on two threads (numpy and
+    # the k-d tree's queries run without the GIL); each stage's seconds are its own, overlapping
+    def light_on_surfaces():
+        t = time.perf_counter()
+        ss = surface_samples(v, surface_vertices)
+        located = L.locate_all(locators, ss.points, ss.surface_id, ss.normals)
+        pts = L.lit_points(active, lights, bakes, located)  # taps and full-white gain once, for the four lights
+        light_comp, count = L.light_at(active, lights, bakes, located, frames_comp, contrast=contrast, points=pts)
+        light_raw, _ = L.light_at(active, lights, bakes, located, frames_raw, contrast=contrast, points=pts)
+        white_raw, _ = L.light_at(active, lights, bakes, located, [None] * len(bakes), contrast=contrast, points=pts)
+        white_comp, _ = L.light_at(active, lights, bakes, located, gains, contrast=contrast, points=pts)
+        surface = {"light_comp": light_comp, "light_raw": light_raw, "white_raw": white_raw[:, 0],
+                   "white_comp": white_comp[:, 0], "count": count, "located": located}
+        surface.update(_surface_quality(quality, maps, located, len(ss.points)))
+        surface["interior"] = _interior_samples(maps, located, count)
+        timings["surfaces_s"] = time.perf_counter() - t
+        return ss, surface
 
-    # --- the audience's view: ray cast from the eye, the light there, against the content from the eye
-    t = time.perf_counter()
-    h, w = view_valid.shape
-    d = view_dirs.reshape(-1, 3)
-    ok = view_valid.reshape(-1)
-    if tr is None:
-        tr = trace(build_trace_scene(v, with_mirrors=False), np.broadcast_to(eye, d.shape),
-                   np.where(ok[:, None], d, [0.0, 0.0, 1.0]), max_bounces=0, valid=ok)
-        if keep is not None:
-            keep["view"] = view
-            keep["view_work"] = {"key": view_key, "direct": direct, "direct_cov": direct_cov, "trace": tr}
-    hit = tr.surface_index >= 0
-    loc_view = L.locate_all(locators, tr.position[hit], tr.surface_index[hit], tr.normal[hit])
-    sims = {}
-    pts_view = L.lit_points(active, lights, bakes, loc_view)
-    for key, pics in (("comp", frames_comp), ("raw", frames_raw)):
-        lux, cnt = L.light_at(active, lights, bakes, loc_view, pics, contrast=contrast, points=pts_view)
-        img = np.zeros((h * w, 3))
-        img[hit] = lux
-        sims[key] = img.reshape(h, w, 3)
-        if key == "comp":
-            lit = np.zeros(h * w, dtype=bool)
-            lit[np.flatnonzero(hit)] = cnt > 0
-            lit = lit.reshape(h, w)
-    mask = lit & (direct_cov > 0.999) & view_valid
-    fit_comp, err_comp, e_comp = _errors(sims["comp"], direct, mask)
-    fit_raw, err_raw, e_raw = _errors(sims["raw"], direct, mask)
-    audience = {"dirs": view_dirs, "valid": view_valid, "world_from_view": r_view, "model": view_model,
-                "direct": direct, "direct_coverage": direct_cov, "lit": lit, "mask": mask,
-                "sim_comp": fit_comp, "sim_raw": fit_raw, "lux_comp": sims["comp"], "lux_raw": sims["raw"],
-                "err_comp": err_comp, "err_raw": err_raw, "errors": {"compensated": e_comp, "uncompensated": e_raw}}
-    timings["audience_s"] = time.perf_counter() - t
+    def audience_stage():
+        nonlocal tr
+        t = time.perf_counter()
+        h, w = view_valid.shape
+        d = view_dirs.reshape(-1, 3)
+        ok = view_valid.reshape(-1)
+        if tr is None:
+            tr = trace(build_trace_scene(v, with_mirrors=False), np.broadcast_to(eye, d.shape),
+                       np.where(ok[:, None], d, [0.0, 0.0, 1.0]), max_bounces=0, valid=ok)
+            if keep is not None:
+                keep["view"] = view
+                keep["view_work"] = {"key": view_key, "direct": direct, "direct_cov": direct_cov, "trace": tr}
+        hit = tr.surface_index >= 0
+        loc_view = L.locate_all(locators, tr.position[hit], tr.surface_index[hit], tr.normal[hit])
+        sims = {}
+        pts_view = L.lit_points(active, lights, bakes, loc_view)
+        for key, pics in (("comp", frames_comp), ("raw", frames_raw)):
+            lux, cnt = L.light_at(active, lights, bakes, loc_view, pics, contrast=contrast, points=pts_view)
+            img = np.zeros((h * w, 3))
+            img[hit] = lux
+            sims[key] = img.reshape(h, w, 3)
+            if key == "comp":
+                lit = np.zeros(h * w, dtype=bool)
+                lit[np.flatnonzero(hit)] = cnt > 0
+                lit = lit.reshape(h, w)
+        mask = lit & (direct_cov > 0.999) & view_valid
+        fit_comp, err_comp, e_comp = _errors(sims["comp"], direct, mask)
+        fit_raw, err_raw, e_raw = _errors(sims["raw"], direct, mask)
+        audience = {"dirs": view_dirs, "valid": view_valid, "world_from_view": r_view, "model": view_model,
+                    "direct": direct, "direct_coverage": direct_cov, "lit": lit, "mask": mask,
+                    "sim_comp": fit_comp, "sim_raw": fit_raw, "lux_comp": sims["comp"], "lux_raw": sims["raw"],
+                    "err_comp": err_comp, "err_raw": err_raw, "errors": {"compensated": e_comp, "uncompensated": e_raw}}
+        timings["audience_s"] = time.perf_counter() - t
+        return audience
+
+    (ss, surface), audience = run_together(light_on_surfaces, audience_stage)
 
     t = time.perf_counter()
     table = quality_table(vs, v, bakes, maps, quality, lights, surface, active, scale)

@@ -37,7 +37,8 @@ def tile_cones(dirs: np.ndarray, valid: np.ndarray, tile: int, dgx: np.ndarray, 
     -------
     (ty, tx, 2, 4) float64
         ``[..., 0] = (axis, half_angle_rad)`` (-1: no valid pixel; pi: spread over a hemisphere),
-        ``[..., 1] = (cos, sin of the half-angle, max pixel angle, 0)``; ``ty = ceil(H / tile)``,
+        ``[..., 1] = (cos, sin of the half-angle, max pixel angle, half-angle before the margin)``
+        (the last: what :func:`merge_cones` starts from; -1 empty, pi spread); ``ty = ceil(H / tile)``,
         ``tx = ceil(W / tile)``.
     """
     H, W = valid.shape
@@ -56,17 +57,56 @@ def tile_cones(dirs: np.ndarray, valid: np.ndarray, tile: int, dgx: np.ndarray, 
     axis = s / np.where(ls > 0, ls, 1.0)[..., None]
     cosang = np.where(v, np.einsum("abkc,abc->abk", g, axis), 1.0)
     pmax = np.where(v, pa, 0.0).max(axis=2)
-    ang = np.arccos(np.clip(cosang.min(axis=2), -1.0, 1.0)) + 1e-6 + margin_px * pmax
-    spread = (ls <= 1e-6 * np.maximum(cnt, 1)) | (ang >= np.pi / 2)
-    ang = np.where(spread, np.pi, ang)
-    ang = np.where(cnt == 0, -1.0, ang)
-    out = np.zeros((ty, tx, 2, 4))
+    raw = np.arccos(np.clip(cosang.min(axis=2), -1.0, 1.0)) + 1e-6
+    return _cone_records(axis, raw, pmax, cnt == 0, ls <= 1e-6 * np.maximum(cnt, 1), margin_px)
+
+
+def _cone_records(axis, raw, pmax, empty, spread, margin_px) -> np.ndarray:
+    """The ``(..., 2, 4)`` records of :func:`tile_cones` from the axes, the half-angles before the
+    margin and the largest pixel angles (the layout ``tile_cones.comp`` writes)."""
+    ang = raw + margin_px * pmax
+    ang = np.where(spread | (ang >= np.pi / 2), np.pi, ang)
+    ang = np.where(empty, -1.0, ang)
+    out = np.zeros(axis.shape[:-1] + (2, 4))
     out[..., 0, :3] = axis
     out[..., 0, 3] = ang
     out[..., 1, 0] = np.cos(np.clip(ang, 0.0, np.pi))
     out[..., 1, 1] = np.sin(np.clip(ang, 0.0, np.pi))
     out[..., 1, 2] = pmax
+    out[..., 1, 3] = np.where(empty, -1.0, np.where(spread, np.pi, raw))
     return out
+
+
+def merge_cones(below: np.ndarray, coarse: int, margin_px: float = MARGIN_PX) -> np.ndarray:
+    """The next coarser level's cones ``(ceil(ty / coarse), ceil(tx / coarse), 2, 4)`` from ``below``
+    ``(ty, tx, 2, 4)`` (:func:`tile_cones` or a merge), O(tiles): the float64 twin of
+    ``tile_cones.comp`` (MERGE).
+
+    Axis: ``normalize(sum of the lit children's axes)``; half-angle before the margin: the largest
+    ``angle(axis, child axis) + child's`` (+ 1e-5): every direction a child cone holds lies in it (the
+    triangle inequality on the sphere), so the tile's own pixels do; the largest pixel angle is the
+    children's. A spread child, or children whose axes cancel, spread the tile.
+    """
+    b = np.asarray(below, dtype=np.float64)
+    ty, tx = b.shape[:2]
+    py, px = -(-ty // coarse), -(-tx // coarse)
+    pad = np.zeros((py * coarse, px * coarse, 2, 4))
+    pad[..., 1, 3] = -1.0  # padding children: empty
+    pad[:ty, :tx] = b
+    c = pad.reshape(py, coarse, px, coarse, 2, 4).transpose(0, 2, 1, 3, 4, 5).reshape(py, px, coarse * coarse, 2, 4)
+    raw_c = c[..., 1, 3]
+    lit = raw_c >= 0.0
+    axes = c[..., 0, :3] * lit[..., None]
+    s = axes.sum(axis=2)
+    ls = np.linalg.norm(s, axis=-1)
+    cnt = lit.sum(axis=2)
+    axis = s / np.where(ls > 0, ls, 1.0)[..., None]
+    spread = (lit & (raw_c >= np.pi - 1e-6)).any(axis=2) | (ls <= 1e-6 * np.maximum(cnt, 1))
+    cosd = np.clip(np.einsum("abkc,abc->abk", c[..., 0, :3], axis), -1.0, 1.0)
+    raw = np.where(lit, np.arccos(cosd) + raw_c, 0.0).max(axis=2) + 1e-5  # the shader's slack, as it adds it
+    spread |= raw >= np.pi - 1e-6
+    pmax = np.where(lit, c[..., 1, 2], 0.0).max(axis=2)
+    return _cone_records(axis, raw, pmax, cnt == 0, spread, margin_px)
 
 
 def prim_bins(prims, pixel_angle: float) -> np.ndarray:

@@ -98,6 +98,9 @@ FAT_TEST = True
 #: vs_corner_edges_overlap_ramped)
 RAMPED_CORNERS = True
 RASTER_TEXFETCH = True
+#: the coarser binning levels' cones merged from the finer level's (False: each from its pixels, as
+#: before; the benchmark's A/B and the tests' reference)
+MERGE_CONES = True
 SERIAL_CONE_PX = 128  # tile cones up to this size: one invocation per tile (2 x 128^2 iterations < the limit)
 STEP_CODES = {"bstep": 0, "pstep": 1, "gpstep": 2}
 HSR_CODES = {"depth": 0, "front-to-back": 1, "sum": 2}
@@ -219,6 +222,7 @@ class Rasterizer:
         # above (llvmpipe's 65535-iteration limit and its costly barriers on many small workgroups)
         self._cones = load_shader(ctx, "raster/tile_cones.comp", {"SERIAL": 0})
         self._cones_serial = load_shader(ctx, "raster/tile_cones.comp", {"SERIAL": 1})
+        self._cones_merge = load_shader(ctx, "raster/tile_cones.comp", {"MERGE": 1})
         self._corners = load_shader(ctx, "raster/tile_corners.comp", {})
         self.delta_kind = delta_kind
         # a world-position map: map_buf holds the packed surface points (16 bytes a pixel, as the map);
@@ -332,15 +336,24 @@ class Rasterizer:
         _set(self._prep, "tiles_x", -(-self.W // self.tile))
         self._prep.run(-(-self.W // 16), -(-self.H // 16))
         ctx.memory_barrier()
-        for lv in self.levels:
-            serial = lv["px"] <= SERIAL_CONE_PX
-            cones = self._cones_serial if serial else self._cones
+        # the finest level's cones from its pixels; each coarser one from the cones below it (O(tiles):
+        # every level from the pixels was 0.48 of the 0.95 s a 1920x1080 map took on llvmpipe)
+        for k, lv in enumerate(self.levels):
+            merge = k > 0 and MERGE_CONES
+            serial = merge or lv["px"] <= SERIAL_CONE_PX
+            cones = self._cones_merge if merge else (self._cones_serial if serial else self._cones)
             _set(cones, "size", (self.W, self.H))
             _set(cones, "margins", (float(MARGIN_MITER_PX), float(MARGIN_PX)))
             lv[("buf", True)].bind_to_storage_buffer(2)
             lv[("buf", False)].bind_to_storage_buffer(3)
             _set(cones, "tile", lv["px"])
             _set(cones, "ntiles", (lv["nx"], lv["ny"]))
+            if merge:
+                below = self.levels[k - 1]
+                below[("buf", True)].bind_to_storage_buffer(4)
+                _set(cones, "ntiles_below", (below["nx"], below["ny"]))
+                _set(cones, "coarse", lv["px"] // below["px"])
+                ctx.memory_barrier()  # the level below is written
             cones.run(-(-lv["n"] // 64) if serial else lv["n"])
         self.corner_buf.bind_to_storage_buffer(2)
         _set(self._corners, "size", (self.W, self.H))
