@@ -123,14 +123,14 @@ def _clim(name, vals):
 def projector_geometry(prev, bake_index: int, n_rays=(9, 5)):
     """Frustum edges and sample light paths of one projector: ``(origin, frustum PolyData, rays PolyData)``."""
     pv = _pv()
-    from toolkit.bake.rays import lens_rays
+    from toolkit.bake.rays import cached_lens_rays
 
     b = prev.bakes[bake_index]
     p = {q.name: q for q in prev.venue.projectors}[b.name]
     w, h = b.resolution
     m = p.world_from_projector()
     origin = m[:3, 3]
-    rays = lens_rays(p.lens, (w, h), set(prev.active))
+    rays = cached_lens_rays(p.lens, (w, h), set(prev.active))  # the bake's (a pose edit keeps the lens)
     # first-segment length of every pixel: to the mirror, or to the surface
     seg = np.zeros((h, w))
     if b.mirror_point is not None:
