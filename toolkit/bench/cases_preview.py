@@ -169,11 +169,14 @@ def watch_updates(cfg) -> dict:
             "notes": notes,
             "intro": ("A real `watch_venue` on a copy of the mirror dome: after each update the projector's position is "
                       "saved 1 mm further, so it alone re-bakes (on the GPU: analytic dome and sphere mirror), then the "
-                      "maps, the content into the projector, the light on the surface samples, the audience's view "
-                      "(its framing, its intent from the eye and its ray cast kept while the light fits in it), "
+                      "maps, the content into the projector, the light on the surface samples and the audience's view "
+                      "(its framing, its intent from the eye and its ray cast kept while the light fits in it; these two "
+                      "stages run at once on two threads, so their times overlap), "
                       "the quality table and the PNG (12 panels: the 3D scene updated in place, 11 VTK shots "
                       "without MSAA, composed with Pillow) and JSON. "
-                      "The cache files are written on a thread, after the update. The issue's target is 1 s from save "
+                      "The cache files are written on a thread, after the update. An update's time starts when the "
+                      "watch's poll (every 20 ms) first sees the saved file and includes the wait for it to hold still "
+                      "('settle'). The issue's target is 1 s from save "
                       f"to updated preview at 1920x1080. Load average at the start: {load0} on {os.cpu_count()} cores."),
             "columns": ["update", "simulated at", "median ms", "min–max", "runs", "first update ms",
                         "of which (median run, ms)"],
