@@ -191,6 +191,35 @@ def test_gpu_tile_cones_match_numpy_and_contain_every_direction(gl_ctx, small_ma
         assert r.pixel_angle == pytest.approx(np.sqrt(np.maximum((dgx ** 2).sum(-1), (dgy ** 2).sum(-1))).max(), rel=1e-5)
 
 
+def test_release_frees_every_program_it_compiled(gl_ctx, demo, small_map, monkeypatch):
+    """A rasterizer (made, rendered, released: what the preview does per update) releases every
+    compute program it compiled: a --watch makes one per save (the cone merge's once leaked)."""
+    import toolkit.raster.gl_raster as G
+
+    made = []
+    real = G.load_shader
+
+    def tracked(ctx, name, defines=None):
+        prog = real(ctx, name, defines)
+        made.append([name, False])
+        rel = prog.release
+
+        def release(entry=made[-1], rel=rel):
+            entry[1] = True
+            rel()
+
+        prog.release = release
+        return prog
+
+    monkeypatch.setattr(G, "load_shader", tracked)
+    d, v = small_map
+    r = Rasterizer(gl_ctx, d, v)
+    r.render(demo, np.zeros(3))
+    r.release()
+    assert len(made) >= 5
+    assert all(done for _, done in made), [name for name, done in made if not done]
+
+
 def test_set_map_gives_the_frame_of_a_new_rasterizer(gl_ctx, demo, small_map):
     """A dynamic map: set_map on an existing rasterizer == a rasterizer made for the new map."""
     d, v = small_map

@@ -735,6 +735,7 @@ class Rasterizer:
         self._prep.release()
         self._cones.release()
         self._cones_serial.release()
+        self._cones_merge.release()
         self._corners.release()
         for p in self._programs.values():
             p.release()
