@@ -37,6 +37,19 @@ def normalize(v: np.ndarray) -> np.ndarray:
     return np.divide(v, n, out=np.zeros_like(v), where=n > 0)
 
 
+def row_dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``np.sum(a * b, axis=-1)`` of ``(..., 3)`` arrays, to the bit (the same products, summed in its
+    order: (x + y) + z), without numpy's slow reduction over a last axis of 3 (a third of the time).
+
+    >>> row_dot(np.array([[1.0, 2.0, 3.0]]), np.array([[4.0, 5.0, 6.0]])).tolist()
+    [32.0]
+    """
+    r = a[..., 0] * b[..., 0]
+    r += a[..., 1] * b[..., 1]
+    r += a[..., 2] * b[..., 2]
+    return r
+
+
 def reflect(dirs: np.ndarray, normals: np.ndarray) -> np.ndarray:
     """Mirror reflection ``d - 2 (d.n) n`` (eq. 32b), renormalized.
 
@@ -52,7 +65,7 @@ def reflect(dirs: np.ndarray, normals: np.ndarray) -> np.ndarray:
     """
     d = np.asanyarray(dirs, dtype=np.float64)
     n = np.asanyarray(normals, dtype=np.float64)
-    return normalize(d - 2.0 * np.sum(d * n, axis=-1, keepdims=True) * n)
+    return normalize(d - 2.0 * row_dot(d, n)[..., None] * n)
 
 
 def ray_sphere_roots(origins, dirs, center, radius, *, unit: bool = False):
@@ -158,7 +171,7 @@ def sphere_mirror_bounce(origins, dirs, center, radius_m: float, cap_axis=(0.0, 
     t = np.where(front, t_near, 0.0)
     p = o + t[:, None] * d
     n = normalize(p - c)
-    cos_inc = -np.sum(d * n, axis=-1)
+    cos_inc = -row_dot(d, n)
     grazing = front & (cos_inc < GRAZE_COS)
     hit = front & ~grazing
     in_cap = hit & cap_mask(p, c, cap_axis, cap_half_angle_deg)

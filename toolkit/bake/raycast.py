@@ -19,7 +19,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from toolkit.bake.mirror import GRAZE_COS, normalize, reflect
+from toolkit.bake.mirror import GRAZE_COS, normalize, reflect, row_dot
 from toolkit.bake.shapes import T_MIN, ShapeHit
 from toolkit.errors import BackendUnavailable
 
@@ -114,9 +114,9 @@ class MeshShape:
         # refine against the triangle's plane in float64
         fn = self.face_normals[face]
         v0 = self.vertices[self.faces[face, 0]]
-        denom = np.sum(dirs * fn, axis=-1)
+        denom = row_dot(dirs, fn)
         ok = np.abs(denom) > 1e-15
-        t = np.where(ok, np.sum((v0 - origins) * fn, axis=-1) / np.where(ok, denom, 1.0), t32 + _EPS_PUSH)
+        t = np.where(ok, row_dot(v0 - origins, fn) / np.where(ok, denom, 1.0), t32 + _EPS_PUSH)
         hit &= t > T_MIN
         t = np.where(hit, t, np.inf)
         return t, face, uv, hit
@@ -244,9 +244,9 @@ class MeshGroup:
         found = np.isfinite(t32) & ok_geom & (prim >= 0) & (prim < self.n_faces[g])
         face = np.where(found, self.face_offset[g] + prim, 0)
         fn = self.face_normals[face]
-        denom = np.sum(dirs * fn, axis=-1)
+        denom = row_dot(dirs, fn)
         ok = np.abs(denom) > 1e-15
-        t = np.where(ok, np.sum((self.v0[face] - origins) * fn, axis=-1) / np.where(ok, denom, 1.0), t32 + push)
+        t = np.where(ok, row_dot(self.v0[face] - origins, fn) / np.where(ok, denom, 1.0), t32 + push)
         hit = found & (t > T_MIN)
         # (no state on self: bakes of two chunks may cast into one group from two threads)
         return (np.where(hit, t, np.inf), np.where(hit, self.shape_index[g], -1), np.where(hit[:, None], fn, 0.0),
@@ -404,7 +404,7 @@ def trace(scene: TraceScene, origins, dirs, *, max_bounces: int = 4, require_mir
         t, k, ln, face, uv = _nearest(shapes, oa, da, group)
         miss = k < 0
         status[idx[miss]] = STATUS_MISS
-        cos_a = -np.sum(da * ln, axis=-1)
+        cos_a = -row_dot(da, ln)
         p = oa + np.where(np.isfinite(t), t, 0.0)[:, None] * da
         tt = np.where(np.isfinite(t), t, 0.0)
         back = ~miss & (cos_a < 0.0)
@@ -437,11 +437,11 @@ def trace(scene: TraceScene, origins, dirs, *, max_bounces: int = 4, require_mir
             pts = p[sel]
             if group is not None and isinstance(mirror, MeshShape):
                 sn = group.shading_normals(face[sel], uv[sel])  # from this bounce's cast: no re-cast
-                sn = np.where((np.sum(sn * ln[sel], axis=-1) > 0.0)[:, None], sn, ln[sel])
+                sn = np.where((row_dot(sn, ln[sel]) > 0.0)[:, None], sn, ln[sel])
             elif hasattr(mirror, "shading_normals"):
                 sn = mirror.shading_normals(oa[sel], da[sel], t[sel])
                 # the shading normal must stay on the mirror's front side
-                sn = np.where((np.sum(sn * ln[sel], axis=-1) > 0.0)[:, None], sn, ln[sel])
+                sn = np.where((row_dot(sn, ln[sel]) > 0.0)[:, None], sn, ln[sel])
             else:
                 sn = ln[sel]
             ok = mirror.usable(pts, sn)
