@@ -91,3 +91,53 @@ def test_a_damaged_pass_file_is_not_trusted(small_venue, tmp_path):
     (out / "left" / "world_position.exr").write_bytes(b"garbage")
     reset_counters()
     assert bake_venue(venue, out).rebaked == ["left"]
+
+
+def test_a_superseded_background_write_is_cancelled_and_a_wanted_one_waited_for(small_venue, tmp_path,
+                                                                                  monkeypatch):
+    """--watch: a save that moves the projector again must not wait for the last pose's cache files.
+    The new bake cancels a background write of another key between its files (no manifest: nothing
+    half-written is trusted, no error reported), but waits for one of its own key (it loads it); the
+    writer thread runs at the lowest CPU priority (Linux)."""
+    import os
+    import sys
+    import threading
+
+    import toolkit.bake.cache as cache
+    import toolkit.bake.passes as passes
+
+    venue, _ = small_venue("mirror-dome", size=(48, 27))
+    p = venue.projectors[0]
+    real = passes.write_exr
+    files, nice = [], []
+    started, gate = threading.Event(), threading.Event()
+
+    def gated(path, chans, **kw):
+        nice.append(os.getpriority(os.PRIO_PROCESS, threading.get_native_id()) if hasattr(os, "getpriority") else 19)
+        started.set()
+        assert gate.wait(30)  # the first file stays in hand until the test has asked for the cancel
+        files.append(path.name)
+        real(path, chans, **kw)
+
+    monkeypatch.setattr(passes, "write_exr", gated)
+    n_err = len(cache.WRITE_ERRORS)
+    e = cache.bake_venue(venue, tmp_path, background=True).by_name(p.name)
+    assert started.wait(30)
+    w = cache._PENDING[cache._folder_key(e.folder)]
+    newer = threading.Thread(target=cache._supersede, args=(e.folder, {"another key"}))
+    newer.start()
+    while not w.cancel.is_set():
+        newer.join(0.01)
+    gate.set()
+    newer.join(30)
+    assert not newer.is_alive() and not w.thread.is_alive()
+    assert files == [files[0]] and cache.trusted(e.folder, e.key) is None  # stopped after the file in hand
+    assert len(cache.WRITE_ERRORS) == n_err and not cache._PENDING
+    if sys.platform.startswith("linux"):  # a thread's own nice value
+        assert nice[0] == 19
+
+    files.clear()
+    res = cache.bake_venue(venue, tmp_path, background=True)  # re-baked (untrusted), written again
+    assert res.rebaked == [p.name]
+    again = cache.bake_venue(venue, tmp_path, background=True)  # the same key: waits for it, loads it
+    assert again.rebaked == [] and len(files) == 5

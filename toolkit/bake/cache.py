@@ -185,11 +185,18 @@ def load_projector(folder, manifest: dict) -> ProjectorBake:
 
 
 def write_projector(bake: ProjectorBake, folder, key: str, venue_hash: str | None = None,
-                    options: dict | None = None) -> dict:
-    """Write a bake's passes, then its manifest (last)."""
+                    options: dict | None = None, cancel: threading.Event | None = None) -> dict:
+    """Write a bake's passes, then its manifest (last). ``cancel``: checked before each file; once
+    set, :class:`_Cancelled` is raised and no manifest is written."""
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
-    paths = write_pass_files(bake, folder, attributes={"vstk.key": key})
+
+    def check(_name=None):
+        if cancel is not None and cancel.is_set():
+            raise _Cancelled(str(folder))
+
+    paths = write_pass_files(bake, folder, attributes={"vstk.key": key}, before_each=check)
+    check()
     passes = {name: {"file": p.name, "sha256": file_sha256(p)} for name, p in paths.items()}
     manifest = {
         "format": BAKE_FORMAT,
@@ -229,10 +236,21 @@ def invalidate(folder) -> None:
 
 BAKE_METHODS = ("numpy", "gl", "auto")
 
-# background pass writers by projector folder (see bake_venue(background=True))
-_PENDING: dict[str, threading.Thread] = {}
+# background pass writers by projector folder (see bake_venue(background=True)): folder -> _Write
+_PENDING: dict[str, "_Write"] = {}
 _PENDING_LOCK = threading.Lock()
 WRITE_ERRORS: list[str] = []
+
+
+class _Cancelled(Exception):
+    """A background write given up: a newer bake of its folder has another key (see :func:`_supersede`)."""
+
+
+@dataclass
+class _Write:
+    thread: threading.Thread
+    key: str
+    cancel: threading.Event
 
 
 def _folder_key(folder) -> str:
@@ -243,31 +261,59 @@ def wait_for_writes(folder=None) -> None:
     """Block until the background writes of ``folder`` (default: all folders) are on disk."""
     with _PENDING_LOCK:
         keys = list(_PENDING) if folder is None else [_folder_key(folder)]
-        threads = [_PENDING.get(k) for k in keys]
-    for th in threads:
-        if th is not None:
-            th.join()
+        writes = [_PENDING.get(k) for k in keys]
+    for w in writes:
+        if w is not None:
+            w.thread.join()
+
+
+def _supersede(folder, keys) -> None:
+    """Before a bake of ``folder``: wait for its background write if that holds one of ``keys`` (the
+    bake may load it), else cancel it (its files are about to be replaced: a --watch save that moves
+    the projector again must not wait for the last pose's EXR files) and wait for it to stop."""
+    with _PENDING_LOCK:
+        w = _PENDING.get(_folder_key(folder))
+    if w is None:
+        return
+    if w.key not in keys:
+        w.cancel.set()  # checked between files; the manifest (last) is then never written
+    w.thread.join()
+
+
+def _low_priority() -> None:
+    """Run the calling thread at the lowest CPU priority where the OS allows it per thread (Linux:
+    a thread is a task with its own nice value), so that a background cache write takes the CPU the
+    next update leaves idle instead of half of it (the EXR writer releases the GIL)."""
+    try:
+        os.setpriority(os.PRIO_PROCESS, threading.get_native_id(), 19)
+    except (AttributeError, OSError):
+        pass
 
 
 def _write_background(bake, folder, key, vh, options) -> None:
-    """Write a projector's passes and manifest (last) on a thread; a failure leaves no manifest, so
-    the folder is simply not trusted (and re-baked) later."""
+    """Write a projector's passes and manifest (last) on a low-priority thread; a failure leaves no
+    manifest, so the folder is simply not trusted (and re-baked) later. A cancelled write (a newer
+    bake of the folder, :func:`_supersede`) stops between files, leaving no manifest either."""
     fk = _folder_key(folder)
+    cancel = threading.Event()
 
     def work():
+        _low_priority()
         try:
-            write_projector(bake, folder, key, venue_hash=vh, options=options)
+            write_projector(bake, folder, key, venue_hash=vh, options=options, cancel=cancel)
+        except _Cancelled:
+            invalidate(folder)
         except Exception as exc:  # noqa: BLE001 - reported, and the untrusted folder re-bakes
             invalidate(folder)
             WRITE_ERRORS.append(f"bake cache {folder}: {exc}")
         finally:
             with _PENDING_LOCK:
-                if _PENDING.get(fk) is threading.current_thread():
+                if _PENDING.get(fk) is not None and _PENDING[fk].thread is threading.current_thread():
                     del _PENDING[fk]
 
     th = threading.Thread(target=work, name=f"vstk-bake-write:{bake.name}")  # not a daemon: exit waits
     with _PENDING_LOCK:
-        _PENDING[fk] = th
+        _PENDING[fk] = _Write(th, key, cancel)
     th.start()
 
 
@@ -335,13 +381,13 @@ def bake_venue(venue, out_dir, *, force: bool = False, geometry: str = "exact", 
             if only is not None and projector.name not in only:
                 continue
             folder = out_dir / projector.name
-            wait_for_writes(folder)
             key = projector_key(venue, projector, options)
+            ref_key = projector_key(venue, projector, {k: x for k, x in options.items() if k != "method"})
+            _supersede(folder, {key, ref_key})
             man = None if force else trusted(folder, key)
             if man is None and used == "gl" and not force:
                 # a float64 bake (``vstk bake``, a measured calibration bake) serves a GPU request: it is
                 # the reference the GPU bake approximates. Never the other way round.
-                ref_key = projector_key(venue, projector, {k: x for k, x in options.items() if k != "method"})
                 man = trusted(folder, ref_key)
                 key = ref_key if man is not None else key
             if man is not None:

@@ -294,11 +294,15 @@ def pass_channels(bake: ProjectorBake) -> dict[str, dict[str, np.ndarray]]:
     return {k: {c: _f32(v) for c, v in chans.items()} for k, chans in out.items()}
 
 
-def write_pass_files(bake: ProjectorBake, out_dir, attributes: dict | None = None) -> dict[str, Path]:
-    """Write every pass atomically into ``out_dir``; returns ``{pass: path}`` (no manifest)."""
+def write_pass_files(bake: ProjectorBake, out_dir, attributes: dict | None = None,
+                     before_each=None) -> dict[str, Path]:
+    """Write every pass atomically into ``out_dir``; returns ``{pass: path}`` (no manifest).
+    ``before_each(name)``: called before each file (a background writer's cancel check)."""
     out_dir = Path(out_dir)
     paths = {}
     for name, chans in pass_channels(bake).items():
+        if before_each is not None:
+            before_each(name)
         path = out_dir / PASS_FILES[name]
         write_exr(path, chans, attributes={"vstk.pass": name, **(attributes or {})})
         paths[name] = path
