@@ -49,6 +49,13 @@ def _open3d():
     return o3d
 
 
+def _commit(scene) -> None:
+    """Make Open3D build (commit) the Embree scene now, with one ray: it does so on the first cast,
+    unguarded, and the bake's threads may cast into one scene at once."""
+    o3d = _open3d()
+    scene.cast_rays(o3d.core.Tensor(np.array([[0.0, 0.0, 0.0, 0.0, 0.0, 1.0]], dtype=np.float32)))
+
+
 @dataclass
 class MeshShape:
     """A triangle mesh intersected through Open3D (Embree); optionally a mirror.
@@ -97,6 +104,7 @@ class MeshShape:
                 o3d.core.Tensor(self.vertices.astype(np.float32)),
                 o3d.core.Tensor(self.faces.astype(np.uint32)),
             )
+            _commit(scene)
             self._scene = scene
         return self._scene
 
@@ -192,6 +200,7 @@ class MeshGroup:
                                 o3d.core.Tensor(m.faces.astype(np.uint32)))
             face_off.append(face_off[-1] + m.faces.shape[0])
             vert_off.append(vert_off[-1] + m.vertices.shape[0])
+        _commit(scene)
         self.scene = scene
         self.face_offset = np.array(face_off[:-1], dtype=np.int64)
         self.n_faces = np.array([m.faces.shape[0] for _k, m in meshes], dtype=np.int64)
