@@ -191,33 +191,30 @@ def test_gpu_tile_cones_match_numpy_and_contain_every_direction(gl_ctx, small_ma
         assert r.pixel_angle == pytest.approx(np.sqrt(np.maximum((dgx ** 2).sum(-1), (dgy ** 2).sum(-1))).max(), rel=1e-5)
 
 
-def test_release_frees_every_program_it_compiled(gl_ctx, demo, small_map, monkeypatch):
-    """A rasterizer (made, rendered, released: what the preview does per update) releases every
-    compute program it compiled: a --watch makes one per save (the cone merge's once leaked)."""
+def test_rasterizers_of_a_context_share_its_programs(gl_ctx, demo, small_map, monkeypatch):
+    """A rasterizer made for a new map (what the preview does per --watch save) compiles nothing its
+    context has compiled before, so any number of them hold the programs of one; the same frame as
+    the first; another context compiles its own."""
     import toolkit.raster.gl_raster as G
 
     made = []
     real = G.load_shader
-
-    def tracked(ctx, name, defines=None):
-        prog = real(ctx, name, defines)
-        made.append([name, False])
-        rel = prog.release
-
-        def release(entry=made[-1], rel=rel):
-            entry[1] = True
-            rel()
-
-        prog.release = release
-        return prog
-
-    monkeypatch.setattr(G, "load_shader", tracked)
+    monkeypatch.setattr(G, "load_shader", lambda ctx, name, defines=None: made.append(name) or real(ctx, name, defines))
     d, v = small_map
-    r = Rasterizer(gl_ctx, d, v)
-    r.render(demo, np.zeros(3))
-    r.release()
-    assert len(made) >= 5
-    assert all(done for _, done in made), [name for name, done in made if not done]
+    with Rasterizer(gl_ctx, d, v) as r:
+        first = r.render(demo, np.zeros(3))
+    n = len(made)
+    for _ in range(3):
+        with Rasterizer(gl_ctx, d, v) as r:
+            again = r.render(demo, np.zeros(3))
+    assert len(made) == n  # nothing compiled again
+    np.testing.assert_array_equal(np.asarray(again.color), np.asarray(first.color))
+    from toolkit.gl import gl_context
+
+    with gl_context() as other:
+        with Rasterizer(other, d, v) as r:
+            r.render(demo, np.zeros(3))
+        assert len(made) > n and G.context_programs(other) is not G.context_programs(gl_ctx)
 
 
 def test_set_map_gives_the_frame_of_a_new_rasterizer(gl_ctx, demo, small_map):

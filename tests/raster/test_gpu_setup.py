@@ -179,11 +179,11 @@ def test_buffers_past_the_texture_buffer_limit_fall_back_to_ssbos(gl_ctx, monkey
     eye = np.array([0.0, 0.0, 1.2])
     with Rasterizer(gl_ctx, d, v, tile=8) as r:
         want = r.render(demo, eye, "gpstep", "depth")
-        assert not any(dict(k[1]).get("TEXFETCH") == 0 for k in r._programs if k[0] == "raster/raster.comp")
+        assert not any(dict(k[1]).get("TEXFETCH") == 0 for k in r.programs_used if k[0] == "raster/raster.comp")
         fitted = []
         monkeypatch.setattr(buffer_texture, "fits", lambda ctx, buf, fmt: fitted.append(buf.size <= 4096) or fitted[-1])
         got = r.render(demo, eye, "gpstep", "depth")
-        ssbo = [k for k in r._programs if k[0] in ("raster/raster.comp", "raster/bin_refine.comp")
+        ssbo = [k for k in r.programs_used if k[0] in ("raster/raster.comp", "raster/bin_refine.comp")
                 and dict(k[1]).get("TEXFETCH") == 0]
     assert False in fitted and ssbo  # a buffer did not fit: the SSBO programs ran
     for name in ("color", "coverage", "depth", "prim_id"):

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import functools
 import re
+import weakref
 from importlib import resources
 
 from toolkit.errors import InputError
@@ -73,6 +74,22 @@ def shader_source(name: str, defines: dict[str, object] | None = None) -> str:
 def load_shader(ctx, name: str, defines: dict[str, object] | None = None):
     """Compile the compute shader ``name`` (``*.comp``) in ``ctx`` and return it."""
     return ctx.compute_shader(shader_source(name, defines))
+
+
+_CONTEXT_PROGRAMS: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
+
+
+def context_programs(ctx) -> dict:
+    """A dict of compiled programs kept with ``ctx`` while it lives (the rasterizers' and their
+    triangle setups' compute programs, by name and defines): a rasterizer made for a new map (every
+    --watch save, each ``vstk render``) compiles nothing again (~50 ms a rasterizer on llvmpipe, even
+    from Mesa's shader cache). Sharing a program is safe where every dispatch sets the uniforms it
+    reads right before it runs. A released context's programs are never handed out: a new context is
+    another key."""
+    try:
+        return _CONTEXT_PROGRAMS.setdefault(ctx, {})
+    except TypeError:  # not weak-referenceable (a stand-in context): a dict of its own
+        return {}
 
 
 def set_uniform(prog, name: str, value) -> None:

@@ -53,6 +53,7 @@ from toolkit.errors import InputError
 from toolkit.gl import load_shader
 from toolkit.gl import buffer_texture
 from toolkit.gl.buffers import BufferPool
+from toolkit.gl.shaders import context_programs
 from toolkit.gl.shaders import set_uniform as _set
 from toolkit.projection.base import small_pages
 from toolkit.raster.binning import MARGIN_MITER_PX, MARGIN_PX, coarse_lists, prim_bins
@@ -207,7 +208,8 @@ class Rasterizer:
         self.ctx = ctx
         self.H, self.W = valid.shape
         self.tile, self.coarse = tile, coarse
-        self._programs: dict = {}
+        self._programs: dict = context_programs(ctx)  # shared by the rasterizers of this context
+        self.programs_used: set = set()  # (name, defines) of the programs this rasterizer asked for
         self._bufs = BufferPool(self.ctx, GROW_BYTES)  # per-frame records and lists, kept and grown
         self._gpu_setup: GpuTriangleSetup | None = None
         if buffer_textures is None:
@@ -217,13 +219,13 @@ class Rasterizer:
                         ("map", "rgba32f"), ("deriv", "rgba32f"), ("pixg", "rgba32f"), ("pass", "rgba32i"),
                         ("fine", "rg32i"), ("state", "rgba32ui"), ("tex", "r32f"), ("mat", "rgba32f"),
                         ("light", "rgba32f"), ("out", "rgba32f"), ("nrm", "rgba32f"))} if buffer_textures else None)
-        self._prep = load_shader(ctx, "raster/map_prep.comp", {"DELTA_KIND": 0 if delta_kind == "eq3a" else 1})
+        self._prep = self._program("raster/map_prep.comp", {"DELTA_KIND": 0 if delta_kind == "eq3a" else 1})
         # tile cones: one invocation per tile up to 128 px (2 x 16384 loop iterations), a workgroup per tile
         # above (llvmpipe's 65535-iteration limit and its costly barriers on many small workgroups)
-        self._cones = load_shader(ctx, "raster/tile_cones.comp", {"SERIAL": 0})
-        self._cones_serial = load_shader(ctx, "raster/tile_cones.comp", {"SERIAL": 1})
-        self._cones_merge = load_shader(ctx, "raster/tile_cones.comp", {"MERGE": 1})
-        self._corners = load_shader(ctx, "raster/tile_corners.comp", {})
+        self._cones = self._program("raster/tile_cones.comp", {"SERIAL": 0})
+        self._cones_serial = self._program("raster/tile_cones.comp", {"SERIAL": 1})
+        self._cones_merge = self._program("raster/tile_cones.comp", {"MERGE": 1})
+        self._corners = self._program("raster/tile_corners.comp", {})
         self.delta_kind = delta_kind
         # a world-position map: map_buf holds the packed surface points (16 bytes a pixel, as the map);
         # the raster pass forms directions and derivatives itself
@@ -408,7 +410,10 @@ class Rasterizer:
         return d[..., 0, :3].copy(), d[..., 1, :3].copy(), d[..., 0, 3].copy()
 
     def _program(self, name, defines):
+        """The compute program ``name`` with ``defines``, compiled once per context (every dispatch sets
+        the uniforms it reads right before it runs, so rasterizers can share one)."""
         key = (name, tuple(sorted(defines.items())))
+        self.programs_used.add(key)
         if key not in self._programs:
             self._programs[key] = load_shader(self.ctx, name, defines)
         return self._programs[key]
@@ -732,15 +737,9 @@ class Rasterizer:
         if self._frag is not None:
             self._frag.release()
             self._frag = None
-        self._prep.release()
-        self._cones.release()
-        self._cones_serial.release()
-        self._cones_merge.release()
-        self._corners.release()
-        for p in self._programs.values():
-            p.release()
+        # the compute programs belong to the context (context_programs), not to this rasterizer
         self._bufs.clear()
-        self._programs.clear()
+        self._programs = {}
         if self._gpu_setup is not None:
             self._gpu_setup.release()
             self._gpu_setup = None

@@ -23,6 +23,7 @@ import dataclasses
 import numpy as np
 
 from toolkit.gl import buffer_texture, load_shader
+from toolkit.gl.shaders import context_programs
 from toolkit.raster.primitives import FLAG_BUMP, FLAG_NORMAL, FLAG_TEXTURE, _tangents, _topology
 
 GPU_SHADINGS = ("unlit", "phong")  # flat and gouraud are lit per face / per vertex on the CPU
@@ -106,7 +107,7 @@ class GpuTriangleSetup:
         self._btex = ({k: buffer_texture.BufferTexture(ctx, f) for k, f in
                        (("rel", "rg32ui"), ("faces", "r32i"), ("code", "r32i"), ("state", "r32i"), ("key", "rg32ui"),
                         ("attr", "rgba32f"), ("meta", "r32i"), ("prim", "rgba32f"))} if buffer_textures else None)
-        self._programs: dict = {}
+        self._programs: dict = context_programs(ctx)  # shared with the context's other setups
         self._tex = False  # this frame reads through the buffer textures (set per frame in run)
         self._static: _Static | None = None
         self._frame: dict = {}
@@ -245,7 +246,7 @@ class GpuTriangleSetup:
         """The passes, compiled on first use: "tri" and "soft" (one invocation per face), "cull" (the
         winding pass), "tri_kept" and "soft_kept" (one invocation per kept face); reading through the
         buffer textures when this frame's buffers fit in them (``self._tex``)."""
-        key = (name, self._tex)
+        key = ("gpu_setup", name, self._tex)
         if key not in self._programs:
             tex = {"TEXFETCH": int(self._tex)}
             src, extra = {"tri": ("setup_tri", {}), "soft": ("setup_soft", {}),
@@ -265,9 +266,7 @@ class GpuTriangleSetup:
         if self._static is not None:
             self._static.release()
             self._static = None
-        for p in self._programs.values():
-            p.release()
-        self._programs.clear()
+        self._programs = {}  # the programs belong to the context (context_programs)
         for t in (self._btex or {}).values():
             t.release()
         self._btex = None
