@@ -193,15 +193,21 @@ class GLTracer:
         status = pos[:, 3].astype(np.int8)
         hit = status == 0
         seen = flags[:, 2] > 0.5
+        # the float64 passes are independent array conversions: on threads for a large picture
+        from toolkit.projection.maps import run_together
+
+        position, normal, mirror_point, mirror_normal = run_together(
+            lambda: _f64(pos, hit, self.origin), lambda: _f64(nrm), lambda: _f64(mpt, seen, self.origin),
+            lambda: _f64(mnr), threads=None if len(pos) >= 1 << 17 else 1)
         res = TraceResult(
             status=status,
-            position=_f64(pos, hit, self.origin),
-            normal=_f64(nrm),
+            position=position,
+            normal=normal,
             surface_index=np.rint(nrm[:, 3]).astype(np.int32),
             path_length=mpt[:, 3].astype(np.float64),
             cos_incidence=mnr[:, 3].astype(np.float64),
-            mirror_point=_f64(mpt, seen, self.origin),
-            mirror_normal=_f64(mnr),
+            mirror_point=mirror_point,
+            mirror_normal=mirror_normal,
             mirror_ok=flags[:, 0] > 0.5,
             bounces=np.rint(flags[:, 1]).astype(np.int8),
         )
