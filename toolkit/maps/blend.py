@@ -58,13 +58,10 @@ PARALLEL_PIXELS = 1 << 17
 
 
 def _norm(a):
-    """``np.linalg.norm(a, axis=-1)`` of an ``(..., 3)`` array, to the bit (its sum order, (x² + y²) + z²),
-    in plane arithmetic (a third of the time)."""
-    x, y, z = _planes(a)
-    r = x * x
-    r += y * y
-    r += z * z
-    return np.sqrt(r, out=r)
+    """``np.linalg.norm(a, axis=-1)`` of an ``(..., 3)`` array, to the bit, in plane arithmetic."""
+    from toolkit.bake.mirror import row_dot
+
+    return np.sqrt(row_dot(a, a))
 
 
 @dataclass

@@ -52,12 +52,14 @@ def viewer_dir(points, eye, normals=None):
     >>> d.tolist(), ok.tolist()
     ([[0.0, 0.6, 0.8]], [True])
     """
+    from toolkit.bake.mirror import row_dot  # numpy's sums to the bit, in plane arithmetic
+
     s = np.asarray(points, dtype=np.float64)
     rel = s - _eye(eye)
-    dist = np.linalg.norm(rel, axis=-1)
+    dist = np.sqrt(row_dot(rel, rel))
     valid = dist > EYE_EPS_M
     if normals is not None:
-        valid &= np.sum(np.asarray(normals, dtype=np.float64) * rel, axis=-1) < 0.0
+        valid &= row_dot(np.asarray(normals, dtype=np.float64), rel) < 0.0
     dirs = np.divide(rel, dist[..., None], out=np.zeros_like(rel), where=valid[..., None])
     return dirs, valid
 
