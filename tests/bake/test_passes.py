@@ -210,7 +210,7 @@ def test_a_bake_traced_on_threads_is_the_serial_bake_to_the_bit(small_venue, mon
     monkeypatch.setattr(passes, "PARALLEL_RAYS", 1 << 40)
     serial = bake_projector(venue, p, scene=build_trace_scene(venue, geometry=geometry))
     monkeypatch.setattr(passes, "PARALLEL_RAYS", 1000)
-    monkeypatch.setattr("os.cpu_count", lambda: 2)
+    monkeypatch.setattr("toolkit.projection.maps.THREADS", 2)
     # two threads holding 2400 rays at most together: 12 parts of 1200, queued
     monkeypatch.setattr(passes, "CHUNK_RAYS", 2400)
     seen = []

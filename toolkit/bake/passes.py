@@ -98,11 +98,12 @@ PARALLEL_RAYS = 1 << 17
 
 
 def _trace_chunked(scene, o, d, v, *, max_bounces, require_mirror, progress=None):
-    import os
     from concurrent.futures import ThreadPoolExecutor, as_completed
 
+    from toolkit.projection.maps import thread_count
+
     n = o.shape[0]
-    workers = min(os.cpu_count() or 1, 8) if n >= PARALLEL_RAYS else 1
+    workers = min(thread_count(), 8) if n >= PARALLEL_RAYS else 1
     # as many parts as cores, or more: the `workers` parts traced at once hold CHUNK_RAYS rays at
     # most together (the memory peak of one serial chunk)
     count = max(workers, -(-n // max(1, CHUNK_RAYS // workers)))
@@ -143,7 +144,7 @@ def bake_rays(scene: TraceScene, world_from_projector, rays: LensRays, *, name: 
     """Trace precomputed lens rays; the timing-friendly core of :func:`bake_projector`.
 
     ``progress(fraction)`` is called after each part of the rays (at most :data:`CHUNK_RAYS` each;
-    one a core from :data:`PARALLEL_RAYS` rays on, traced on threads).
+    from :data:`PARALLEL_RAYS` rays on, one part or more per core, traced on threads).
     """
     t0 = time.perf_counter()
     height, width = rays.valid.shape
