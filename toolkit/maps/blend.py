@@ -88,7 +88,7 @@ class CoverageLocator:
         # a pixel with no usable neighbour along an axis gets 0 there. The tree and the two
         # Jacobian columns are independent: on threads for a large picture (0.65 -> 0.34 s at
         # 1920x1080 on 2 cores)
-        threads = None if self.hit.size >= PARALLEL_PIXELS else 1
+        threads = 3 if self.hit.size >= PARALLEL_PIXELS else 1  # one each (the OS shares the cores)
         self.tree, self.du, self.dv = run_together(tree, lambda: self._diff(wp, axis=1),
                                                    lambda: self._diff(wp, axis=0), threads=threads)
         foot = np.maximum(_norm(self.du), _norm(self.dv))
@@ -132,14 +132,16 @@ class CoverageLocator:
         central = okf & okb & (nf <= 2.0 * nb) & (nb <= 2.0 * nf)
         use_f = ~central & okf & (nf <= nb)
         use_b = ~central & okb & ~use_f
+        # the three cases exclude each other; each is written from `step` in place (no picture-sized
+        # forward / backward copies: fewer fresh pages, which two threads fault in slowly): the
+        # forward difference of pixel i is step[i], the backward one step[i - 1], and the central one
+        # 0.5 (step[i] + step[i - 1]) exists for the interior pixels only
         out = np.zeros_like(wp)
-        fwd = np.zeros_like(wp)
-        fwd[a] = step
-        bwd = np.zeros_like(wp)
-        bwd[b] = step
-        np.multiply(0.5, fwd + bwd, out=out, where=central[..., None])
-        np.copyto(out, fwd, where=use_f[..., None])
-        np.copyto(out, bwd, where=use_b[..., None])
+        np.copyto(out[a], step, where=use_f[a][..., None])
+        np.copyto(out[b], step, where=use_b[b][..., None])
+        inner = tuple(slice(1, -1) if k == axis else slice(None) for k in range(2))
+        # interior pixel i: forward step[i] (step[b]), backward step[i - 1] (step[a])
+        np.multiply(0.5, step[b] + step[a], out=out[inner], where=central[inner][..., None])
         return out
 
     def _pick(self, points, surface_id, normals, kk: int, bound: float):
