@@ -50,3 +50,22 @@ def test_shared_taps_sample_every_picture_as_one_off_calls():
     taps = lit_taps(lit, u, v)
     for img in (rng.random((20, 30)), rng.random((20, 30, 3))):
         assert np.array_equal(sample_lit(taps, img), remap_lit(img, lit, u, v))
+
+
+def test_gain_read_at_lit_pixel_centres_is_the_bilinear_gain(small_venue, tmp_path):
+    """The quality table's full-white gain reads the passes at the lit pixels' centres (``pixels=``)
+    instead of through the bilinear taps: the same lux to the bit, border pixels and every gain term
+    (inverse square, incidence, vignetting) included."""
+    from toolkit.bake.passes import bake_projector
+    from toolkit.preview.light import gain, projector_light
+
+    venue, _ = small_venue("cave", size=(64, 36))
+    p = venue.projectors[0]
+    b = bake_projector(venue, p)
+    active = set(venue.effects) | {"inverse_square", "incidence", "vignetting"}
+    lt = projector_light(p, b, active)
+    rows, cols = np.nonzero(b.hit)
+    assert (cols == 63).any() and (rows == 35).any() and (cols == 0).any()  # border pixels are lit
+    want = gain(active, lt, b, cols + 0.5, rows + 0.5)
+    got = gain(active, lt, b, cols + 0.5, rows + 0.5, pixels=b.hit)
+    assert want.size > 100 and np.array_equal(want, got)

@@ -145,28 +145,38 @@ def projector_light(projector, bake, active) -> ProjectorLight:
         resolution=(w, h))
 
 
-def gain(active, light: ProjectorLight, bake, u, v, taps: LitTaps | None = None) -> np.ndarray:
+def gain(active, light: ProjectorLight, bake, u, v, taps: LitTaps | None = None, *,
+         pixels: np.ndarray | None = None) -> np.ndarray:
     """Illuminance (lux) of a full-white pixel at continuous picture coords ``(u, v)`` (n,);
-    ``taps``: their :func:`lit_taps` over ``bake.hit``, when the caller has them."""
+    ``taps``: their :func:`lit_taps` over ``bake.hit``, when the caller has them. ``pixels``: an
+    ``(H, W)`` mask of lit pixels whose centres ``(u, v)`` are (in ``np.nonzero`` order): the passes
+    are read there directly (what the bilinear taps give at a lit pixel's centre, to the bit)."""
     u = np.asarray(u, dtype=np.float64)
     v = np.asarray(v, dtype=np.float64)
-    if taps is None and ("inverse_square" in active or "incidence" in active):
-        taps = lit_taps(bake.hit, u, v)
+    if pixels is not None:
+        def at(img):
+            return np.asarray(img, dtype=np.float64)[pixels]
+    else:
+        if taps is None and ("inverse_square" in active or "incidence" in active):
+            taps = lit_taps(bake.hit, u, v)
+
+        def at(img):
+            return sample_lit(taps, img)
     g = np.full(u.shape, light.intensity_cd)
     if "inverse_square" in active:
         COUNTERS["sim:inverse_square"] += 1
-        d = sample_lit(taps, bake.path_length)
+        d = at(bake.path_length)
         g = g / np.maximum(d, 1e-6) ** 2
     else:
         g = g / light.ref_distance_m ** 2
     if "incidence" in active:
         COUNTERS["sim:incidence"] += 1
         if bake.cos_incidence is not None:
-            cos = sample_lit(taps, bake.cos_incidence)
+            cos = at(bake.cos_incidence)
         else:  # a bake without the cosine pass (baked without 'incidence'): from the geometry
             from toolkit.preview.quality import incidence_deg
 
-            cos = sample_lit(taps, np.cos(np.radians(incidence_deg(bake))))
+            cos = at(np.cos(np.radians(incidence_deg(bake))))
         g = g * np.clip(cos, 0.0, 1.0)
     if "vignetting" in active and light.vignetting > 0:
         COUNTERS["sim:vignetting"] += 1
