@@ -458,9 +458,9 @@ def quality_table(vs, v, bakes, maps, quality, lights, surface, active, scale) -
     for b, q, pm, lt in zip(bakes, quality, maps.projectors, lights):
         from toolkit.preview.light import gain
 
-        rows, cols = np.nonzero(b.hit)
+        lit_y, lit_x = np.nonzero(b.hit)
         g = np.zeros(b.hit.shape)
-        g[b.hit] = gain(active, lt, b, cols + 0.5, rows + 0.5, pixels=b.hit)  # at the lit pixels' centres
+        g[b.hit] = gain(active, lt, b, lit_x + 0.5, lit_y + 0.5, pixels=b.hit)  # at the lit pixels' centres
         comp = g.copy()
         if pm.brightness is not None:
             comp = comp * pm.brightness
