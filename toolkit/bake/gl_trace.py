@@ -194,11 +194,11 @@ class GLTracer:
         hit = status == 0
         seen = flags[:, 2] > 0.5
         # the float64 passes are independent array conversions: on threads for a large picture
-        from toolkit.projection.maps import run_together
+        from toolkit.projection.maps import PARALLEL_ITEMS, run_together
 
         position, normal, mirror_point, mirror_normal = run_together(
             lambda: _f64(pos, hit, self.origin), lambda: _f64(nrm), lambda: _f64(mpt, seen, self.origin),
-            lambda: _f64(mnr), threads=None if len(pos) >= 1 << 17 else 1)
+            lambda: _f64(mnr), threads=None if len(pos) >= PARALLEL_ITEMS else 1)
         res = TraceResult(
             status=status,
             position=position,

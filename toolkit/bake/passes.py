@@ -25,6 +25,7 @@ from toolkit.counters import COUNTERS
 from toolkit.bake.rays import LensRays, lens_rays, rays_to_world
 from toolkit.bake.raycast import (STATUS_HIT, STATUS_NAMES, STATUS_NO_MIRROR, TraceScene, trace)
 from toolkit.io import read_exr, write_exr
+from toolkit.projection.maps import PARALLEL_ITEMS, thread_count
 
 PASS_FILES = {
     "world_position": "world_position.exr",
@@ -94,13 +95,11 @@ CHUNK_RAYS = 1 << 21
 # from this many rays on, the rays are split in one part per core (at least), traced on threads: the
 # trace is numpy on whole arrays (which runs without the GIL) around Embree's casts (threaded on their
 # own), so the parts overlap; every ray is traced on its own, so the result is the same to the bit
-PARALLEL_RAYS = 1 << 17
+PARALLEL_RAYS = PARALLEL_ITEMS
 
 
 def _trace_chunked(scene, o, d, v, *, max_bounces, require_mirror, progress=None):
     from concurrent.futures import ThreadPoolExecutor, as_completed
-
-    from toolkit.projection.maps import thread_count
 
     n = o.shape[0]
     workers = min(thread_count(), 8) if n >= PARALLEL_RAYS else 1

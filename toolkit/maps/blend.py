@@ -21,8 +21,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from toolkit.counters import COUNTERS
-from toolkit.projection.maps import run_together
-from toolkit.raster.vec import _planes, _dot, _length
+from toolkit.projection.maps import PARALLEL_ITEMS, run_together
+from toolkit.raster.vec import _dot, _planes
 
 
 def smoothstep(x):
@@ -51,10 +51,6 @@ def _bilinear(img: np.ndarray, u: np.ndarray, v: np.ndarray) -> np.ndarray:
 
 #: samples :meth:`CoverageLocator.locate` considers per point (the nearest acceptable one is used)
 NEAREST_K = 8
-
-
-#: pictures of this many pixels and more build their locator's parts on threads
-PARALLEL_PIXELS = 1 << 17
 
 
 def _norm(a):
@@ -88,7 +84,7 @@ class CoverageLocator:
         # a pixel with no usable neighbour along an axis gets 0 there. The tree and the two
         # Jacobian columns are independent: on threads for a large picture (0.65 -> 0.34 s at
         # 1920x1080 on 2 cores)
-        threads = 3 if self.hit.size >= PARALLEL_PIXELS else 1  # one each (the OS shares the cores)
+        threads = 3 if self.hit.size >= PARALLEL_ITEMS else 1  # one each (the OS shares the cores)
         self.tree, self.du, self.dv = run_together(tree, lambda: self._diff(wp, axis=1),
                                                    lambda: self._diff(wp, axis=0), threads=threads)
         foot = np.maximum(_norm(self.du), _norm(self.dv))
@@ -110,7 +106,7 @@ class CoverageLocator:
         b = tuple(slice(1, None) if k == axis else slice(None) for k in range(2))
         step = wp[b] - wp[a]  # S(next) - S(this): the forward difference of a, the backward one of b
         same = hit[a] & hit[b] & (sid[a] == sid[b])
-        length = _length(_planes(step))
+        length = _norm(step)  # np.linalg.norm's sum order, as the steps' lengths always were
         if self.normals is not None:
             # a step to a neighbour must run along the surface (within 30 degrees of the tangent
             # plane); a jump in depth on the same mesh (a pillar in front of a wall) must not count

@@ -175,7 +175,7 @@ def _raster_render(ctx, dirs, valid, scene, eye):
         return rast.render(scene, eye)
 
 
-def _rasterize_frames(ctx, venue, maps, scene):
+def _rasterize_frames(ctx, maps, scene):
     """Content rasterized into each projector's viewer map: ``(raw, compensated)`` linear frames."""
     from toolkit.runtime.frames import clean_linear, compensated_linear
 
@@ -311,7 +311,7 @@ def _build(v, vs, active, eye, scene, scene_key, scale, bake_dir, view_size, vie
 
     renderer = renderer_string(ctx)
     t = time.perf_counter()
-    frames_raw, frames_comp, _ = _rasterize_frames(ctx, vs, maps, scene)
+    frames_raw, frames_comp, _ = _rasterize_frames(ctx, maps, scene)
     timings["frames_s"] = time.perf_counter() - t
     view = audience_view(maps, tuple(view_size), view_fov_deg, kept=None if keep is None else keep.get("view"))
     view_dirs, view_valid, r_view, view_model = view

@@ -101,14 +101,13 @@ def pixel_quality(bake, locator, eye, *, seen=None, scale: float = 1.0) -> dict:
     dict with ``px_per_m``, ``stretch``, ``px_per_deg``, ``incidence_deg``, ``valid`` (footprint
     known), ``seen`` (px/deg known).
     """
-    from toolkit.maps.blend import PARALLEL_PIXELS
-    from toolkit.projection.maps import run_together
+    from toolkit.projection.maps import PARALLEL_ITEMS, run_together
 
     du, dv = locator.du, locator.dv
     # three independent per-pixel passes: on threads for a large picture
     (pm, st, ok), (pd, okd), inc = run_together(
         lambda: footprint_figures(du, dv), lambda: angular_density(bake.world_position, du, dv, eye),
-        lambda: incidence_deg(bake), threads=None if bake.hit.size >= PARALLEL_PIXELS else 1)
+        lambda: incidence_deg(bake), threads=None if bake.hit.size >= PARALLEL_ITEMS else 1)
     ok &= bake.hit
     okd &= ok & (seen if seen is not None else True)
     return {

@@ -8,13 +8,16 @@ from toolkit.projection.base import _size, pixel_centres, small_pages
 from toolkit.projection.spec import parse_model
 
 __all__ = ["perspective_map", "write_map", "read_map", "run_chunks", "thread_count", "CHUNK_PIXELS",
-           "THREADS", "run_together"]
+           "THREADS", "run_together", "PARALLEL_ITEMS"]
 
 #: pixels per chunk: small enough that the temporaries of one chunk stay in the CPU caches (a third
 #: less time than 1M-pixel chunks at 4096x4096), large enough that the Python overhead is small
 CHUNK_PIXELS = 1 << 16
 #: worker threads of :func:`run_chunks` (perspective maps, conversion plans); None: one per CPU core
 THREADS = None
+#: from this many pixels (or rays) on, independent whole-array passes go on threads (:func:`run_together`,
+#: the bake's ray parts); below it a thread costs about what it saves
+PARALLEL_ITEMS = 1 << 17
 
 
 def perspective_map(model_or_spec, size, *, dtype=np.float64, threads=None):
