@@ -2,8 +2,10 @@
 // Primitive record: PRIM_NQ vec4 (layout: toolkit/raster/gl_raster.py pack_primitives). The tests read
 // rows 0-7 (VsRec, loaded by vs_rec(p) through VS_REC(p, row): an includer may stage the rows, e.g.
 // raster.comp in shared memory; default: the Prims buffer); row 5.x holds the edge bits: bit k set: triangle edge k ramped, clear: internal
-// edge, tested hard; bit k + 3: the farther face of a fold, ramp moved one pixel inwards. The attributes
-// (rows 4-15, vs_fragment_attrs) are read from the Prims buffer by the primitive's global index.
+// edge, tested hard; bit k + 3: the farther face of a fold, ramp moved one pixel inwards; row 6.xyz of a
+// triangle the cosines between its edge normals (the corner model's; a line's or a particle's row 6
+// holds a point). The attributes (rows 4-15, vs_fragment_attrs) are read from the Prims buffer by the
+// primitive's global index.
 #include "raster/steps.glsl"
 #include "shading/texture.glsl"
 #include "shading/lighting.glsl"
@@ -83,12 +85,38 @@ float vs_tri_edge(int bits, int k, float g, float gx, float gy, float delta) {
     bool ramped = far || ((bits >> k) & 1) != 0;
     float off = far ? -0.5 : 0.5;
 #if STEP == 2
-    float ramp = clamp(delta * g + off, 0.0, 1.0);
+    float ramp = delta > 0.0 ? clamp(delta * g + off, 0.0, 1.0) : (g > 0.0 ? 1.0 : 0.0);  // delta 0: a constant map, no ramp
 #else
     float s = vs_ramp_scale(gx, gy);
     float ramp = s > 0.0 ? clamp(g * s + off, 0.0, 1.0) : (g > 0.0 ? 1.0 : 0.0);
 #endif
     return ramped ? ramp : vs_hard_step(g, vs_tie_bit(bits, k));
+}
+#endif
+
+#if STEP != 0
+// OVERLAP 1 (default, corner model "overlap"): a triangle's edge ramps combined by their overlaps
+// (numpy twin: fragments.overlap_coverage); 0 (corner model "min"): their minimum, as (1b) prints it
+#ifndef OVERLAP
+#define OVERLAP 1
+#endif
+// the overlap of two edges' uncovered fractions u1, u2 of a pixel, by the cosine c = n1 . n2 of the
+// angle between their inward normals: c = 1 nested (min), 0 independent (product), -1 disjoint
+// (max(u1 + u2 - 1, 0)); in between, linear in |c| from the product
+float vs_overlap(float u1, float u2, float c) {
+    float p = u1 * u2;
+    float t = c >= 0.0 ? min(u1, u2) : max(u1 + u2 - 1.0, 0.0);
+    return p + abs(c) * (t - p);
+}
+// coverage = 1 - (u1 + u2 + u3) + the pairwise overlaps (the three regions outside a triangle's edges
+// have no common point), kept within its bounds max(r1 + r2 + r3 - 2, 0) and min(r1, r2, r3); with at
+// most one ramp partial it is that ramp (the minimum)
+float vs_corners(float r1, float r2, float r3, float c12, float c23, float c31) {
+    float mn = min(r1, min(r2, r3));
+    if (mn <= 0.0 || r1 + r2 + r3 - mn >= 2.0) return mn;
+    float u1 = 1.0 - r1, u2 = 1.0 - r2, u3 = 1.0 - r3;
+    float cov = 1.0 - u1 - u2 - u3 + vs_overlap(u1, u2, c12) + vs_overlap(u2, u3, c23) + vs_overlap(u3, u1, c31);
+    return clamp(cov, max(r1 + r2 + r3 - 2.0, 0.0), mn);
 }
 #endif
 
@@ -124,9 +152,19 @@ float vs_frag_tri(VsRec R, vec3 G, vec3 dx, vec3 dy, float delta, out bool insid
     // the cap only clips the ramps' corner spikes outside the triangle (numpy twin: fragments.evaluate)
     if (inside) m = 1.0;
     // internal edges (bit clear) are hard and watertight, boundary edges ramped
-    m = min(m, vs_tri_edge(soft, 0, g1, dot(dx, q1.xyz), dot(dy, q1.xyz), delta));
-    m = min(m, vs_tri_edge(soft, 1, g2, dot(dx, q2.xyz), dot(dy, q2.xyz), delta));
-    m = min(m, vs_tri_edge(soft, 2, g3, dot(dx, q3.xyz), dot(dy, q3.xyz), delta));
+    float r1 = vs_tri_edge(soft, 0, g1, dot(dx, q1.xyz), dot(dy, q1.xyz), delta);
+    float r2 = vs_tri_edge(soft, 1, g2, dot(dx, q2.xyz), dot(dy, q2.xyz), delta);
+    float r3 = vs_tri_edge(soft, 2, g3, dot(dx, q3.xyz), dot(dy, q3.xyz), delta);
+    float mr = min(r1, min(r2, r3));  // [F (1b)]
+#if OVERLAP
+    // with one ramped edge or none (a mesh's interior; most triangles along a closed mesh's silhouette)
+    // the other steps are 0 or 1 and the overlaps give the minimum; with two or three (a soup, a
+    // silhouette's corner) the corner model, by the cosines between the edge normals (record row 6.xyz).
+    // The branch is on the primitive, the same for every pixel of a workgroup: skipped whole
+    int rb = (soft | (soft >> 3)) & 7;
+    if ((rb & (rb - 1)) != 0) mr = vs_corners(r1, r2, r3, R.q6.x, R.q6.y, R.q6.z);
+#endif
+    m = min(m, mr);
 #else
     m = min(m, vs_hard_step(g1, vs_tie_bit(soft, 0)));
     m = min(m, vs_hard_step(g2, vs_tie_bit(soft, 1)));

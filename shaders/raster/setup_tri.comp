@@ -172,7 +172,9 @@ void main() {
     prim[o + 2] = vec4(n1, float(l1));
     prim[o + 3] = vec4(n2, float(l2));
     prim[o + 4] = vec4(float(det), float(rmin), float(rmax), 0.0);  // kind 0: triangle
-    prim[o + 6] = vec4(A, float(meta & 0xffff));
+    // row 6.xyz of a triangle: the cosines between its edge normals (the corner model's; a line's or a
+    // particle's row 6 holds a point)
+    prim[o + 6] = vec4(float(dot3(n0, n1)), float(dot3(n1, n2)), float(dot3(n2, n0)), float(meta & 0xffff));
     double sn = sqrt(max(1.0lf - s_len * s_len, 0.0lf));
     prim[o + 7] = vec4(B, float(1.0lf / max(sn, 1e-12lf)));
     // the cap angle b for binning is computed on the CPU, atan2(sin, cos) in float64 from these two

@@ -43,6 +43,7 @@ float vs_edge_step(float g, float gx, float gy, float delta, bool tie) {
     float s = vs_ramp_scale(gx, gy);
     return s > 0.0 ? clamp(g * s + 0.5, 0.0, 1.0) : (g > 0.0 ? 1.0 : 0.0);
 #else
-    return clamp(delta * g + 0.5, 0.0, 1.0);
+    // delta 0 (a map without derivatives: constant, or one pixel): the hard test, as pstep's zero width
+    return delta > 0.0 ? clamp(delta * g + 0.5, 0.0, 1.0) : ((g > 0.0 || (g == 0.0 && tie)) ? 1.0 : 0.0);
 #endif
 }

@@ -107,7 +107,8 @@ def test_content_section_at_toy_size(gl_ctx, tmp_path):
     table, prof = cc.content_classes(gl_ctx, cfg, size=(128, 96), classes=("soup",),
                                      sizes={"triangles": 3000, "lines": 200, "particles": 400})
     methods = {r["method"] for r in table["rows"]}
-    assert {"sphere gpstep t8", "sphere gpstep fragment", "cube 512", "rectilinear 90° view (floor)"} <= methods
+    assert {"sphere gpstep t8", "sphere gpstep fragment", "sphere gpstep t8, corners min (1b)", "cube 512",
+            "rectilinear 90° view (floor)"} <= methods
     for r in table["rows"]:
         assert r["median_ms"] > 0 and r["runs"] == cc.QUICK_ROUNDS
         if r["family"] != "rect":

@@ -61,11 +61,30 @@ def test_raster_from_exr_map_with_reference(run_cli, tmp_path):
     (["--map", "fisheye:fov=180"], "needs --size"),
     (["--map", "fisheye:fov=180", "--size", "8x8", "--scene", "missing.json"], "no such scene"),
     (["--map", "fisheye:fov=180", "--size", "8x8", "--scene", "builtin:nope"], "builtin:demo"),
+    (["--map", "fisheye:fov=180", "--size", "8x8", "--corners", "max"], "corners 'max' (allowed: overlap, min)"),
 ])
 def test_raster_user_errors(run_cli, tmp_path, args, msg):
     code, out, err = run_cli("raster", *args, "-o", tmp_path / "x.png")
     assert code == 2
     assert msg in err and "Traceback" not in err
+
+
+@pytest.mark.gl
+def test_raster_corner_models(run_cli, tmp_path):
+    """--corners min and overlap differ at the demo's silhouette corners only, and the EXR says which."""
+    cov = {}
+    for model in ("min", "overlap"):
+        out = tmp_path / f"{model}.exr"
+        code, _, err = run_cli("raster", "--map", "fisheye:fov=180", "--size", "96x96", "--eye", "0,0,1.2",
+                               "--corners", model, "-o", out)
+        assert code == 0, err
+        import OpenEXR
+
+        assert OpenEXR.File(str(out)).header()["vstk.corners"] == model
+        cov[model] = read_exr(out)["A"]
+    differ = np.abs(cov["min"] - cov["overlap"]) > 1e-6
+    assert 0 < differ.sum() < 0.05 * differ.size
+    assert np.all(cov["overlap"][differ] <= cov["min"][differ] + 1e-6)  # the minimum is the upper bound
 
 
 @pytest.mark.gl

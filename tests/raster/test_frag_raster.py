@@ -19,7 +19,9 @@ pytestmark = pytest.mark.gl
 
 EYE = np.array([0.0, 0.0, 1.2])
 UP = rh.WORLD_FROM_CAM_X  # fisheye looking along +X (the small_map fixture's, map_fixtures.py)
-COV_TOL = 2e-6     # fixed-point mask sum against the compute path's float sum
+COV_TOL = 4e-6     # fixed-point mask sum (2^-20 a fragment) against the compute path's float sum; the corner
+# model's float32 sums (1 - u1 - u2 - u3 + overlaps: cancelling terms of order 1) differ by a few ulp of 1
+# between the two compilations (measured 2.4e-6 at most on the seam test, 2e-6 held with the minimum)
 COLOR_TOL = 2e-5
 SAME_ID = 0.999    # share of the pixels with the compute path's winner (ties on the depth key aside)
 

@@ -56,8 +56,15 @@ def sphere_settings(quick: bool) -> list[tuple[str, int, str]]:
             + [(s, 8, "fragment") for s in ("bstep", "pstep", "gpstep")])
 
 
-def sphere_label(step: str, tile: int, backend: str) -> str:
-    return f"sphere {step} t{tile}" if backend == "compute" else f"sphere {step} fragment"
+def min_corner_settings(quick: bool) -> list[tuple[str, int, str, str]]:
+    """The default settings once more with a triangle's edge ramps combined by their minimum, as (1b)
+    prints it (``corners="min"``; the others use the corner model): what the accuracy costs in time."""
+    return [("gpstep", 8, "compute", "min")] + ([] if quick else [("pstep", 8, "compute", "min")])
+
+
+def sphere_label(step: str, tile: int, backend: str, corners: str = "overlap") -> str:
+    label = f"sphere {step} t{tile}" if backend == "compute" else f"sphere {step} fragment"
+    return label if corners == "overlap" else f"{label}, corners min (1b)"
 
 
 def cube_settings(quick: bool) -> list[tuple[int, int]]:
@@ -76,7 +83,7 @@ class ContentMethods:
         self.rect = None
         self.stages: dict = {}  # label -> list of per-frame stage dicts
 
-    def sphere(self, label, step, tile, backend="compute", materials: bool = False) -> Frame:
+    def sphere(self, label, step, tile, backend="compute", corners="overlap", materials: bool = False) -> Frame:
         key = (tile, backend)
         if key not in self.rasterizers:
             from toolkit.raster import Rasterizer
@@ -84,7 +91,7 @@ class ContentMethods:
             self.rasterizers[key] = Rasterizer(self.ctx, self.wl.dirs, self.wl.valid, tile=tile, backend=backend)
         r = self.rasterizers[key]
         scene = self.c.scene_materials if materials else self.c.scene
-        res = r.render(scene, self.wl.eye, step=step, hsr="depth", cull_back=self.c.cull_back)
+        res = r.render(scene, self.wl.eye, step=step, hsr="depth", cull_back=self.c.cull_back, corners=corners)
         t = res.timings_ms
         self.stages.setdefault(label, []).append({
             "setup": t["setup_only"], "binning": t["coarse_binning"] + t["gpu_binning"],
@@ -152,6 +159,7 @@ def sphere_ground_truth(ctx, wl, content, ys, xs, n: int = GT_SPHERE_SS) -> Fram
 
 def _methods(quick: bool):
     out = [("sphere", sphere_label(s, t, b), (s, t, b)) for s, t, b in sphere_settings(quick)]
+    out += [("sphere", sphere_label(*a), a) for a in min_corner_settings(quick)]
     out += [("cube", f"cube {f}{' MSAA4' if m else ''}", (f, m)) for f, m in cube_settings(quick)]
     out += [("rect", "rectilinear 90° view (floor)", ())]
     return out
@@ -228,7 +236,8 @@ def content_classes(ctx, cfg, *, size=None, sizes: dict | None = None, classes=C
     intro = (f"ms/frame (with readback to numpy) at {w}x{h}, every method of a class in the same round robin "
              f"({rounds} rounds after {cfg.warmup} warm-up run each; a slow phase of the shared machine hits them "
              "alike). Sphere rasterizer: depth mode, back faces culled only for the closed meshes (the other "
-             "classes are two-sided). Cube faces: six 90° GL views resampled bilinearly through the map; lines are "
+             "classes are two-sided); a triangle's edge ramps combined by the corner model (their pairwise "
+             "overlaps, toolkit/raster/fragments.py) except in the rows marked 'corners min (1b)'. Cube faces: six 90° GL views resampled bilinearly through the map; lines are "
              "camera-facing ribbons of their width at the map's local pixel angle, particles exact sphere sprites "
              "(geometry shader + ray-sphere fragment test); unlit. The demo is drawn unlit and untextured by every "
              "method (base colour x vertex colours: the baselines' picture), and once more by the sphere rasterizer "

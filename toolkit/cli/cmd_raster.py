@@ -38,6 +38,9 @@ def register(app: typer.Typer) -> None:
         size: Optional[str] = typer.Option(None, "--size", help="WIDTHxHEIGHT (needed with a model spec)"),
         step: Optional[str] = typer.Option(None, "--step", help="bstep | pstep | gpstep (default: the benchmark's fastest, gpstep)"),
         hsr: str = typer.Option("depth", "--hsr", help="depth | front-to-back | sum"),
+        corners: Optional[str] = typer.Option(None, "--corners", help="how a triangle's edge ramps combine: overlap "
+                                              "(default: their pairwise overlaps, exact at a right-angled corner) | "
+                                              "min (their minimum, as eq. 1b prints it; corners over-covered)"),
         tile: Optional[int] = typer.Option(None, "--tile", help="tile size in pixels (4, 8, 16; default: the benchmark's fastest, 8)"),
         backend: Optional[str] = typer.Option(None, "--backend", help="compute (tile lists in compute shaders) | fragment "
                                               "(footprints through GL's rasterizer; depth mode, no --supersample); "
@@ -77,6 +80,8 @@ def register(app: typer.Typer) -> None:
 
             if backend is not None:
                 raise InputError("--backend applies to one frame; a sequence uses the default backend")
+            if corners is not None:
+                raise InputError("--corners applies to one frame; a sequence uses the default corner model")
 
             if reference or repeat != 1 or timings is not None:
                 raise InputError("--reference, --repeat and --timings apply to one frame, not to --frames")
@@ -98,7 +103,10 @@ def register(app: typer.Typer) -> None:
 
         from toolkit.cli.options import output_file
 
-        check_options(step, hsr)
+        from toolkit.raster.fragments import DEFAULT_CORNER_MODEL
+
+        corners = DEFAULT_CORNER_MODEL if corners is None else corners
+        check_options(step, hsr, corners=corners)
         output_file(output, "-o", (".png", ".exr"))
         output_file(timings, "--timings", (".json",))
         if repeat < 1 or repeat > 10000:
@@ -134,11 +142,12 @@ def register(app: typer.Typer) -> None:
                 from toolkit.raster.reference import rasterize_reference
 
                 if sub is None:
-                    res = rasterize_reference(sc, dirs, valid, e, step=step, hsr=hsr)
+                    res = rasterize_reference(sc, dirs, valid, e, step=step, hsr=hsr, corners=corners)
                 else:
                     from toolkit.raster.result import box_resolve
 
-                    res = box_resolve(rasterize_reference(sc, sub[0], sub[1], e, step=step, hsr=hsr), sub[1], supersample)
+                    res = box_resolve(rasterize_reference(sc, sub[0], sub[1], e, step=step, hsr=hsr, corners=corners),
+                                      sub[1], supersample)
                 frame_ms.append(1e3 * (time.perf_counter() - t0))
         else:
             from toolkit.gl import gl_context, renderer_string
@@ -152,7 +161,7 @@ def register(app: typer.Typer) -> None:
                     n = repeat + (1 if repeat > 1 else 0)
                     for i in range(n):
                         t0 = time.perf_counter()
-                        res = r.render(sc, e, step, hsr, readback=(i == n - 1))
+                        res = r.render(sc, e, step, hsr, readback=(i == n - 1), corners=corners)
                         frame_ms.append(1e3 * (time.perf_counter() - t0))
         steady = frame_ms[1:] if len(frame_ms) > 1 else frame_ms
         if output.suffix.lower() == ".exr":
@@ -161,7 +170,8 @@ def register(app: typer.Typer) -> None:
             c = np.asarray(res.color, dtype=np.float32)
             write_exr(output, {"R": c[..., 0], "G": c[..., 1], "B": c[..., 2],
                                "A": np.asarray(res.coverage, np.float32), "Z": np.asarray(res.depth, np.float32)},
-                      attributes={"vstk.map": map_, "vstk.scene": scene, "vstk.step": step, "vstk.hsr": hsr})
+                      attributes={"vstk.map": map_, "vstk.scene": scene, "vstk.step": step, "vstk.hsr": hsr,
+                                  "vstk.corners": corners})
         else:
             from toolkit.io.images import write_image
 
@@ -173,7 +183,7 @@ def register(app: typer.Typer) -> None:
                    "triangles": sc.triangle_count, "primitives": int(res.primitives if res.primitives is not None else len(res.prims)),
                    "pixels": int(valid.size), "valid_pixels": int(valid.sum()),
                    "size": [int(valid.shape[1]), int(valid.shape[0])], "step": step, "hsr": hsr, "tile": tile,
-                   "backend": backend_used,
+                   "backend": backend_used, "corners": corners,
                    "supersample": supersample,
                    "stages_ms": res.timings_ms}
             from toolkit.io.atomic import atomic_write_text

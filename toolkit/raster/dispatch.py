@@ -89,6 +89,14 @@ def pack_primitives(prims, out: np.ndarray | None = None) -> np.ndarray:
                 q[:, 5, c] = getattr(prims, k)[a:b]
         q[:, 5, 3] = prims.flags[a:b]
         q[:, 6, :3], q[:, 6, 3] = prims.pos[a:b, 0], prims.material[a:b]
+        if not sprites and "n" not in zero:
+            # triangles: row 6.xyz the cosines between the edges' unit normals (n1.n2, n2.n3, n3.n1) that the
+            # corner model reads (fragments.overlap_coverage), not the first vertex (lines, particles read it)
+            t = kind[a:b] == 0
+            nb = prims.n[a:b]
+            cos = np.stack([np.einsum("ij,ij->i", nb[:, 0], nb[:, 1]), np.einsum("ij,ij->i", nb[:, 1], nb[:, 2]),
+                            np.einsum("ij,ij->i", nb[:, 2], nb[:, 0])], axis=1)
+            q[:, 6, :3] = np.where(t[:, None], cos, q[:, 6, :3])
         q[:, 7, :3] = prims.pos[a:b, 1]
         s = np.sqrt(np.maximum(1.0 - prims.cap[a:b, 3] ** 2, 0.0))
         q[:, 7, 3] = 1.0 / np.maximum(s, 1e-12)  # 1 / sin(cap radius)

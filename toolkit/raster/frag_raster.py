@@ -151,7 +151,7 @@ class FragmentBackend:
 
     # per frame -----------------------------------------------------------------------------------
     def render(self, scene, eye, step: str, *, ramp: str, miter: bool, cull_back: bool, readback: bool,
-               setup: str) -> RasterResult:
+               setup: str, corners: str = "overlap") -> RasterResult:
         import moderngl
 
         r, ctx = self.r, self.ctx
@@ -208,7 +208,7 @@ class FragmentBackend:
         # 3. the footprints through GL's rasterizer
         fl = S.fl_cpu | S.gflags
         spec = {"STEP": STEP_CODES[step], "RAMP": RAMP_CODES[ramp], "MITER": int(bool(miter)), **kdefs,
-                "MSUM_SCALE": f"{MSUM_SCALE:.1f}"}
+                "MSUM_SCALE": f"{MSUM_SCALE:.1f}", "OVERLAP": int(corners == "overlap")}
         draw = self._raster("raster/frag_draw.vert", "raster/frag_draw.frag", spec)
         for b, buf in ((0, r.map_buf), (1, r.deriv_buf), (2, S.prim_buf), (4, S.pbin_buf), (7, r.out_buf),
                        (8, r.nrm_buf), (9, tex_buf), (10, mat_buf), (11, light_buf), (15, self.msum)):

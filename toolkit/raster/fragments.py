@@ -7,7 +7,9 @@ Triangles under pstep/gpstep: the edges whose ``soft`` bit is clear (internal ed
 :func:`toolkit.raster.primitives.internal_edges`) take the hard, watertight bstep test, the farther
 face of a fold takes :func:`inner_step` (its ramp one pixel inwards); the miter cap
 only clips outside the triangle (a pixel centre inside all three edges keeps its edge coverage).
-bstep is unchanged.
+The three edge values combine by :func:`overlap_coverage` (corner model ``"overlap"``, the default) or
+by their minimum as (1b) prints it (``"min"``). bstep is unchanged (its steps are 0 or 1: both models
+give the minimum).
 """
 
 from __future__ import annotations
@@ -20,6 +22,38 @@ from toolkit.shading.lighting import bump_normal
 from toolkit.shading.textures import sample_bilinear, texture_gradient
 
 GUARD_PX = 3.0  # how far (pixels) outside its bounding cap a triangle without the miter test may reach
+#: how a triangle's three edge ramps make its coverage: "overlap" (:func:`overlap_coverage`) or "min" (1b)
+CORNER_MODELS = ("overlap", "min")
+DEFAULT_CORNER_MODEL = "overlap"
+
+
+def pair_overlap(u1, u2, c):
+    """The part of a pixel outside both of two edges, from the parts ``u1, u2`` outside each and the
+    cosine ``c = n1 . n2`` of the angle between their inward normals: nested half-planes (``c = 1``)
+    overlap by ``min(u1, u2)``, perpendicular ones (``c = 0``) by ``u1 u2`` (a box pixel cut along its
+    axes: exact), opposite ones (``c = -1``) by ``max(u1 + u2 - 1, 0)``; linear in ``|c|`` in between."""
+    p = u1 * u2
+    t = np.where(c >= 0, np.minimum(u1, u2), np.maximum(u1 + u2 - 1.0, 0.0))
+    return p + np.abs(c) * (t - p)
+
+
+def overlap_coverage(r1, r2, r3, c12, c23, c31):
+    """A triangle's coverage from its three edge ramps ``r_k`` (each the covered part of the pixel
+    inside edge k) and the cosines ``c_jk`` between the edges' unit normals.
+
+    By inclusion-exclusion over the three regions outside the edges (no point is outside all three edges
+    of a triangle): ``1 - (u1 + u2 + u3) + overlap12 + overlap23 + overlap31`` with ``u_k = 1 - r_k`` and
+    :func:`pair_overlap`, kept within its bounds ``max(r1 + r2 + r3 - 2, 0)`` and ``min(r1, r2, r3)``.
+    Where at most one ramp is partial it is that ramp, the minimum of (1b); at a corner it is not: a
+    pixel centred on a right-angled corner is covered 1/4, which the minimum puts at 1/2. GLSL twin:
+    ``vs_corners`` in ``shaders/raster/fragment.glsl``.
+    """
+    r1, r2, r3 = (np.asarray(r, dtype=np.float64) for r in (r1, r2, r3))
+    mn = np.minimum(r1, np.minimum(r2, r3))
+    u1, u2, u3 = 1.0 - r1, 1.0 - r2, 1.0 - r3
+    cov = 1.0 - u1 - u2 - u3 + pair_overlap(u1, u2, c12) + pair_overlap(u2, u3, c23) + pair_overlap(u3, u1, c31)
+    cov = np.clip(cov, np.maximum(r1 + r2 + r3 - 2.0, 0.0), mn)
+    return np.where((mn <= 0) | (r1 + r2 + r3 - mn >= 2.0), mn, cov)
 
 
 def edge_step(g, gx, gy, delta, step: str, ramp: str, tie=None):
@@ -35,7 +69,9 @@ def edge_step(g, gx, gy, delta, step: str, ramp: str, tie=None):
         ok = w > 0
         return np.where(ok, np.clip(g / np.where(ok, w, 1.0) + 0.5, 0.0, 1.0), (g > 0).astype(np.float64))
     if step == "gpstep":
-        return np.clip(delta * g + 0.5, 0.0, 1.0)
+        # delta 0 (a map without derivatives: constant, or one pixel): the hard test, as pstep's zero width
+        hard = g > 0 if tie is None else (g > 0) | ((g == 0) & tie)
+        return np.where(delta > 0, np.clip(delta * g + 0.5, 0.0, 1.0), hard.astype(np.float64))
     raise ValueError(f"step {step!r} (allowed: {', '.join(STEPS)})")
 
 
@@ -46,11 +82,13 @@ def inner_step(g, gx, gy, delta, step: str, ramp: str):
         w = ramp_width(gx, gy, ramp)
         ok = w > 0
         return np.where(ok, np.clip(g / np.where(ok, w, 1.0) - 0.5, 0.0, 1.0), (g > 0).astype(np.float64))
-    return np.clip(delta * g - 0.5, 0.0, 1.0)
+    return np.where(delta > 0, np.clip(delta * g - 0.5, 0.0, 1.0), (g > 0).astype(np.float64))
 
 
-def evaluate(prims, pi, G, dgx, dgy, delta, *, step="pstep", ramp="grad", miter=True, materials=None):
+def evaluate(prims, pi, G, dgx, dgy, delta, *, step="pstep", ramp="grad", miter=True, materials=None,
+             corners=DEFAULT_CORNER_MODEL):
     """Evaluate pairs: primitive ``pi (n,)`` at pixel data ``G, dgx, dgy (n, 3)``, ``delta (n,)``.
+    ``corners``: how a triangle's edge ramps combine (:data:`CORNER_MODELS`).
 
     Returns a dict of ``(n, ...)`` float64 arrays: ``mask`` (coverage in [0, 1]), ``inside`` (bool, the
     pixel centre passes every test), ``r`` (distance, metres), ``bary (n, 3)`` (triangles; lines and
@@ -77,9 +115,8 @@ def evaluate(prims, pi, G, dgx, dgy, delta, *, step="pstep", ramp="grad", miter=
         nn = prims.n[pi[idx]]
         Gi, gxi, gyi, di = G[idx], dgx[idx], dgy[idx], delta[idx]
         soft = prims.soft[pi[idx]]
-        m = np.ones(len(idx))
         ins = np.ones(len(idx), bool)
-        gs = []
+        gs, ramps = [], []
         for k in range(3):
             g = dot(Gi, nn[:, k])
             gs.append(g)
@@ -95,8 +132,13 @@ def evaluate(prims, pi, G, dgx, dgy, delta, *, step="pstep", ramp="grad", miter=
                     # the farther face of a fold: its ramp moved one pixel inwards, so that it adds
                     # nothing where the nearer face's ramp (same edge, same side) is partial
                     mk = np.where(far, inner_step(g, dot(gxi, nn[:, k]), dot(gyi, nn[:, k]), di, step, ramp), mk)
-            m = np.minimum(m, mk)
+            ramps.append(mk)
             ins &= g >= 0
+        if step != "bstep" and corners == "overlap":
+            # the cosines between the float64 unit normals (the GLSL twin takes them of the float32 records)
+            m = overlap_coverage(*ramps, dot(nn[:, 0], nn[:, 1]), dot(nn[:, 1], nn[:, 2]), dot(nn[:, 2], nn[:, 0]))
+        else:
+            m = np.minimum(ramps[0], np.minimum(ramps[1], ramps[2]))
         if miter:
             mc = edge_step(gc[idx], gcx[idx], gcy[idx], di, step, ramp, np.ones(len(idx), bool))
             if step != "bstep":

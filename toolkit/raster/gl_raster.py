@@ -66,6 +66,7 @@ from toolkit.raster.dispatch import (  # noqa: F401  (re-exported: imported from
     pack_primitives,
     raster_plan,
 )
+from toolkit.raster.fragments import DEFAULT_CORNER_MODEL
 from toolkit.raster.gpu_setup import GpuTriangleSetup, gpu_meshes
 from toolkit.raster.primitives import FLAG_BUMP, FLAG_NORMAL, FLAG_TEXTURE, LINE, PARTICLE, TRI, build_primitives
 from toolkit.raster.reference import check_options
@@ -479,14 +480,16 @@ class Rasterizer:
                                      mats=mats, texdata=texdata, lights=lights, tg=tg, tb=tb)
 
     def render(self, scene, eye, step: str = "pstep", hsr: str = "depth", *, ramp: str = "grad",
-               miter: bool = True, cull_back: bool = False, readback: bool = True, setup: str = "auto") -> RasterResult:
+               miter: bool = True, cull_back: bool = False, readback: bool = True, setup: str = "auto",
+               corners: str = DEFAULT_CORNER_MODEL) -> RasterResult:
         """Rasterize one frame of ``scene`` seen from ``eye (3,)`` (world metres).
 
         Returns a :class:`RasterResult` (float32 arrays; ``prims`` the frame's primitives) with
         ``timings_ms`` = ``setup``, ``upload``, ``gpu`` (binning + raster + shading, finished), ``shading``
         (the per-pixel lighting pass alone, 0 without Phong materials) and ``readback``. ``readback=False`` leaves the arrays empty (for timing the GPU work).
+        ``corners``: how a triangle's edge ramps combine (:data:`toolkit.raster.fragments.CORNER_MODELS`).
         """
-        check_options(step, hsr, ramp)
+        check_options(step, hsr, ramp, corners)
         if setup not in SETUP_MODES:
             raise InputError(f"setup {setup!r} (allowed: {', '.join(SETUP_MODES)})")
         if setup == "gpu" and hsr != "depth":
@@ -497,7 +500,8 @@ class Rasterizer:
             why = unsupported(self, hsr)
             if why is None:
                 return self._frag.render(scene, np.asarray(eye, dtype=np.float64).reshape(3), step, ramp=ramp,
-                                         miter=miter, cull_back=cull_back, readback=readback, setup=setup)
+                                         miter=miter, cull_back=cull_back, readback=readback, setup=setup,
+                                         corners=corners)
             if self._backend_asked:
                 raise InputError(f"backend 'fragment' with {why} (allowed: backend 'compute')")
             self._frag.full_clear = True  # this frame writes out_buf by tiles: the next fragment frame clears all
@@ -556,7 +560,7 @@ class Rasterizer:
                        (8, self.nrm_buf), (9, tex_buf), (10, mat_buf), (11, light_buf)):
             buf.bind_to_storage_buffer(b)
         defines = {"STEP": STEP_CODES[step], "RAMP": RAMP_CODES[ramp], "MITER": int(bool(miter)),
-                   "HSR": HSR_CODES[hsr], "TILE": self.tile}
+                   "HSR": HSR_CODES[hsr], "TILE": self.tile, "OVERLAP": int(corners == "overlap")}
         world_defs = {}
         if self.world is not None:
             from toolkit.raster.world_gl import world_defines
@@ -764,7 +768,8 @@ GROW_BYTES = 3840
 
 
 def rasterize(ctx, scene, dirs, valid, eye, *, step: str = "pstep", hsr: str = "depth", tile: int | None = None,
-              ramp: str = "grad", miter: bool = True, cull_back: bool = False, supersample: int = 1) -> RasterResult:
+              ramp: str = "grad", miter: bool = True, cull_back: bool = False, supersample: int = 1,
+              corners: str = DEFAULT_CORNER_MODEL) -> RasterResult:
     """One-shot :class:`Rasterizer` (uploads the map, renders one frame, releases)."""
     with Rasterizer(ctx, dirs, valid, tile=tile, supersample=supersample) as r:
-        return r.render(scene, eye, step, hsr, ramp=ramp, miter=miter, cull_back=cull_back)
+        return r.render(scene, eye, step, hsr, ramp=ramp, miter=miter, cull_back=cull_back, corners=corners)

@@ -19,7 +19,7 @@ from __future__ import annotations
 import numpy as np
 
 from toolkit.errors import InputError
-from toolkit.raster.fragments import evaluate
+from toolkit.raster.fragments import CORNER_MODELS, DEFAULT_CORNER_MODEL, evaluate
 from toolkit.raster.primitives import FLAG_NORMAL, build_primitives
 from toolkit.raster.result import RasterResult
 from toolkit.raster.steps import RAMPS, STEPS, delta_texture, map_derivatives
@@ -28,13 +28,15 @@ from toolkit.shading.lighting import shade
 HSR_MODES = ("depth", "front-to-back", "sum")
 
 
-def check_options(step: str, hsr: str, ramp: str = "grad") -> None:
+def check_options(step: str, hsr: str, ramp: str = "grad", corners: str = DEFAULT_CORNER_MODEL) -> None:
     if step not in STEPS:
         raise InputError(f"step {step!r} (allowed: {', '.join(STEPS)})")
     if hsr not in HSR_MODES:
         raise InputError(f"hsr {hsr!r} (allowed: {', '.join(HSR_MODES)})")
     if ramp not in RAMPS:
         raise InputError(f"ramp {ramp!r} (allowed: {', '.join(RAMPS)})")
+    if corners not in CORNER_MODELS:
+        raise InputError(f"corners {corners!r} (allowed: {', '.join(CORNER_MODELS)})")
 
 
 def candidate_pairs(prims, G_valid: np.ndarray, margin_rad: float):
@@ -56,7 +58,7 @@ def candidate_pairs(prims, G_valid: np.ndarray, margin_rad: float):
 
 def rasterize_reference(scene, dirs, valid, eye, *, step: str = "pstep", hsr: str = "depth", ramp: str = "grad",
                         miter: bool = True, delta: np.ndarray | None = None, cull_back: bool = False,
-                        prims=None) -> RasterResult:
+                        prims=None, corners: str = DEFAULT_CORNER_MODEL) -> RasterResult:
     """Rasterize ``scene`` into a perspective map in float64.
 
     Parameters
@@ -71,6 +73,9 @@ def rasterize_reference(scene, dirs, valid, eye, *, step: str = "pstep", hsr: st
     hsr : {"depth", "front-to-back", "sum"}
     ramp : {"grad", "fwidth"}
         Ramp width of pstep (and line profiles): gradient length or ``fwidth``.
+    corners : {"overlap", "min"}
+        How a triangle's edge ramps combine (:func:`toolkit.raster.fragments.overlap_coverage`, or their
+        minimum as (1b) prints it).
     miter : bool
         Apply the miter (bounding-cap) test to triangles [F (4)-(6)].
     delta : (H, W) float64, optional
@@ -83,7 +88,7 @@ def rasterize_reference(scene, dirs, valid, eye, *, step: str = "pstep", hsr: st
     RasterResult
         float64 arrays; ``depth`` is the distance ``r`` in metres (0 where nothing is covered).
     """
-    check_options(step, hsr, ramp)
+    check_options(step, hsr, ramp, corners)
     dirs = np.asarray(dirs, dtype=np.float64)
     valid = np.asarray(valid, dtype=bool)
     H, W = valid.shape
@@ -101,7 +106,8 @@ def rasterize_reference(scene, dirs, valid, eye, *, step: str = "pstep", hsr: st
     pi, pv = candidate_pairs(prims, Gf, margin)
     pix = vidx[pv]
     fr = evaluate(prims, pi, dirs.reshape(-1, 3)[pix], dgx.reshape(-1, 3)[pix], dgy.reshape(-1, 3)[pix],
-                  delta.ravel()[pix], step=step, ramp=ramp, miter=miter, materials=scene.materials)
+                  delta.ravel()[pix], step=step, ramp=ramp, miter=miter, materials=scene.materials,
+                  corners=corners)
     keep = fr["mask"] > 0
     pi, pix = pi[keep], pix[keep]
     fr = {k: v[keep] for k, v in fr.items()}
