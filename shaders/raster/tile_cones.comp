@@ -4,7 +4,7 @@
 // Per tile: axis = normalize(sum of the valid directions); half-angle = the largest angle from the axis
 // (vstk_atan2 of |axis x G| and axis . G: exact near 0, unlike acos in float32) + 1e-5 (float32 slack)
 // + margin * the tile's largest pixel angle; -1: no valid pixel; pi: spread over a hemisphere.
-// Written for the two ramp margins (MARGIN_MITER_PX and MARGIN_PX) into two buffers of 2 vec4 a tile:
+// Written for the three ramp margins (MARGIN_MITER_PX, MARGIN_PX, MARGIN_TIGHT_PX) into three buffers of 2 vec4 a tile:
 // (axis, half-angle), (cos, sin of the half-angle, max pixel angle, 0).
 // One workgroup of 64 invocations per tile, each taking every 64th pixel, reduced in shared memory:
 // llvmpipe stops a shader invocation after 65535 loop iterations in all (its loop limiter counts every
@@ -31,6 +31,7 @@ layout(std430, binding = 0) readonly buffer MapBuf { vec4 map_px[]; };
 layout(std430, binding = 1) readonly buffer Deriv { vec4 deriv[]; };
 layout(std430, binding = 2) writeonly buffer ConesMiter { vec4 cones_miter[]; };
 layout(std430, binding = 3) writeonly buffer ConesPlain { vec4 cones_plain[]; };
+layout(std430, binding = 5) writeonly buffer ConesTight { vec4 cones_tight[]; };  // frames of triangles only
 #if MERGE
 layout(std430, binding = 4) readonly buffer ConesBelow { vec4 cones_below[]; };  // the finer level (miter)
 uniform ivec2 ntiles_below;  // its (tx, ty)
@@ -39,20 +40,21 @@ uniform int coarse;          // children a side
 uniform ivec2 size;     // map (W, H)
 uniform int tile;       // tile size in pixels
 uniform ivec2 ntiles;   // (tx, ty)
-uniform vec2 margins;   // (miter margin, plain margin) in pixels
+uniform vec3 margins;   // (miter margin, plain margin, tight margin) in pixels
 #if !SERIAL
 shared vec4 red_s[NT];  // (sum of directions, count)
 shared float red_p[NT]; // max squared pixel angle, then max angle
 #endif
 
-void write_cone(int t, vec3 axis, float ang, float pmax, bool empty, bool spread, float margin, bool miter) {
+void write_cone(int t, vec3 axis, float ang, float pmax, bool empty, bool spread, float margin, int set) {
     float g = empty ? -1.0 : (spread ? 3.14159265358979 : ang + margin * pmax);
     if (!empty && g >= 1.5707963267949) g = 3.14159265358979;
     float gc = clamp(g, 0.0, 3.14159265358979);
     float raw = empty ? -1.0 : (spread ? 3.14159265358979 : ang);
     vec4 a = vec4(axis, g), b = vec4(cos(gc), sin(gc), pmax, raw);
-    if (miter) { cones_miter[2 * t] = a; cones_miter[2 * t + 1] = b; }
-    else { cones_plain[2 * t] = a; cones_plain[2 * t + 1] = b; }
+    if (set == 0) { cones_miter[2 * t] = a; cones_miter[2 * t + 1] = b; }
+    else if (set == 1) { cones_plain[2 * t] = a; cones_plain[2 * t + 1] = b; }
+    else { cones_tight[2 * t] = a; cones_tight[2 * t + 1] = b; }
 }
 
 #if MERGE
@@ -89,8 +91,9 @@ void main() {
         }
         spread = ang >= 3.14159;
     }
-    write_cone(t, axis, ang + 1e-5, pmax, cnt == 0.0, spread, margins.x, true);
-    write_cone(t, axis, ang + 1e-5, pmax, cnt == 0.0, spread, margins.y, false);
+    write_cone(t, axis, ang + 1e-5, pmax, cnt == 0.0, spread, margins.x, 0);
+    write_cone(t, axis, ang + 1e-5, pmax, cnt == 0.0, spread, margins.y, 1);
+    write_cone(t, axis, ang + 1e-5, pmax, cnt == 0.0, spread, margins.z, 2);
 }
 #elif SERIAL
 // small tiles: one invocation per tile walks its pixels (2 x tile^2 iterations, far below the limit)
@@ -125,8 +128,9 @@ void main() {
     }
     bool spread = ls <= 1e-6 * max(cnt, 1.0);
     float pmax = sqrt(pmax2);
-    write_cone(t, axis, ang + 1e-5, pmax, cnt == 0.0, spread, margins.x, true);
-    write_cone(t, axis, ang + 1e-5, pmax, cnt == 0.0, spread, margins.y, false);
+    write_cone(t, axis, ang + 1e-5, pmax, cnt == 0.0, spread, margins.x, 0);
+    write_cone(t, axis, ang + 1e-5, pmax, cnt == 0.0, spread, margins.y, 1);
+    write_cone(t, axis, ang + 1e-5, pmax, cnt == 0.0, spread, margins.z, 2);
 }
 #else
 void main() {
@@ -178,7 +182,8 @@ void main() {
     ang = red_p[0] + 1e-5;
     bool empty = tot.w == 0.0;
     bool spread = ls <= 1e-6 * max(tot.w, 1.0);
-    write_cone(t, axis, ang, pmax, empty, spread, margins.x, true);
-    write_cone(t, axis, ang, pmax, empty, spread, margins.y, false);
+    write_cone(t, axis, ang, pmax, empty, spread, margins.x, 0);
+    write_cone(t, axis, ang, pmax, empty, spread, margins.y, 1);
+    write_cone(t, axis, ang, pmax, empty, spread, margins.z, 2);
 }
 #endif

@@ -145,7 +145,7 @@ def test_gpu_tile_cones_match_numpy_and_contain_every_direction(gl_ctx, small_ma
     cone of its tile's own pixels: the median is at most 30% wider. The
     300x300 rectilinear map has narrow 256-px top tiles of 65536 pixels: more loop iterations than
     llvmpipe lets one invocation run (65535 in all), which a one-invocation-per-tile shader got wrong."""
-    from toolkit.raster.binning import MARGIN_MITER_PX
+    from toolkit.raster.binning import MARGIN_MITER_PX, MARGIN_TIGHT_PX
 
     if case.startswith("fisheye"):
         d, v = small_map
@@ -159,10 +159,10 @@ def test_gpu_tile_cones_match_numpy_and_contain_every_direction(gl_ctx, small_ma
         assert [lv["px"] for lv in r.levels] == levels
         twin = {}  # the numpy levels: the finest from the pixels, each coarser merged from the one below
         for k, lv in enumerate(r.levels):
-            for miter, margin in ((True, MARGIN_MITER_PX), (False, 3.5)):
+            for miter, margin in ((True, MARGIN_MITER_PX), (False, 3.5), ("tight", MARGIN_TIGHT_PX)):
                 g = np.frombuffer(lv[("buf", miter)].read(), np.float32).reshape(lv["ny"], lv["nx"], 2, 4)
                 n = tile_cones(d, v, lv["px"], dgx, dgy, margin) if k == 0 else merge_cones(twin[k - 1], coarse, margin)
-                if miter:
+                if miter is True:
                     twin[k] = n
                 if k > 0:  # a merged cone (which holds every pixel: below) is not much wider than theirs
                     exact = tile_cones(d, v, lv["px"], dgx, dgy, margin)
@@ -658,3 +658,48 @@ def test_tiles_a_frame_leaves_empty_are_cleared(gl_ctx, small_map):
     for x, y in ((b.coverage, want.coverage), (b.color, want.color), (b.depth, want.depth), (b.prim_id, want.prim_id)):
         np.testing.assert_array_equal(x, y)
     assert e.coverage.max() == 0 and e.color.max() == 0 and (e.prim_id == -1).all()
+
+
+def _sheared_map(W=96, H=64, shear=0.9):
+    """A rectilinear map whose pixel frame is sheared (pixel (x, y) at image-plane (x + shear y, y)):
+    ``|grad g|`` of an edge across both axes reaches ``sqrt(1 + shear^2)`` times a pixel angle, the case
+    the binning margin's sqrt(2) bound is for."""
+    y, x = np.mgrid[0:H, 0:W] + 0.5
+    k = 1.0 / (W / 2)
+    u, v = (x - W / 2 + shear * (y - H / 2)) * k, (y - H / 2) * k
+    d = np.stack([np.ones_like(u), -u, -v], axis=-1)
+    return d / np.linalg.norm(d, axis=-1, keepdims=True), np.ones((H, W), bool)
+
+
+@pytest.mark.parametrize("step", ["pstep", "gpstep"])
+@pytest.mark.parametrize("content", ["mixed", "triangles"])
+def test_binning_loses_nothing_on_a_sheared_map(gl_ctx, rng, step, content):
+    """Small triangles, with lines of 1-4 px and sub-pixel particles or alone, on a sheared map: the GL
+    frame (tile lists with the miter margin, MARGIN_MITER_PX; MARGIN_TIGHT_PX for the triangles alone)
+    against the float64 reference, which tests every pixel within a wide margin of each cap: no pixel
+    with coverage in the reference is lost (a particle lost 0.012 of a pixel with the tight margin)."""
+    from toolkit.raster import Lines
+    from toolkit.raster.binning import MARGIN_MITER_PX, MARGIN_TIGHT_PX
+
+    d, v = _sheared_map()
+    n = 40
+    c = np.stack([np.full(n, 3.0), rng.uniform(-1.5, 1.5, n), rng.uniform(-1.0, 1.0, n)], axis=1)
+    off = rng.normal(size=(n, 3, 3)) * 0.08
+    off[..., 0] = 0.0
+    tri = (c[:, None, :] + off).reshape(-1, 3)
+    seg = np.stack([c, c + np.stack([np.zeros(n), rng.uniform(-0.8, 0.8, n), rng.uniform(-0.8, 0.8, n)], 1)], 1)
+    mesh = Mesh(tri, np.arange(3 * n).reshape(n, 3))
+    if content == "mixed":
+        scene = Scene(meshes=[mesh],
+                      lines=[Lines(seg[i:i + 10], width_px=float(wd)) for i, wd in zip(range(0, n, 10), (1, 2, 3, 4))],
+                      particles=[Particles(c[:20] + [0.0, 0.05, 0.05], np.full(20, 0.02))])
+    else:
+        scene = Scene(meshes=[mesh])
+    ref = rasterize_reference(scene, d, v, np.zeros(3), step=step, hsr="sum")
+    with Rasterizer(gl_ctx, d, v, tile=8) as r:
+        g = r.render(scene, np.zeros(3), step, "sum")
+        assert r.last_margin_px == (MARGIN_MITER_PX if content == "mixed" else MARGIN_TIGHT_PX)
+    assert (ref.coverage > 0).sum() > (800 if content == "mixed" else 150)
+    lost = (ref.coverage > 1e-3) & (g.coverage < ref.coverage - 0.05)
+    assert lost.sum() == 0, int(lost.sum())
+    assert np.abs(g.coverage - ref.coverage).max() <= 1e-3

@@ -18,6 +18,15 @@ import numpy as np
 
 MARGIN_PX = 3.5  # ramp margin around a cap, in pixels (pstep's half pixel and the no-miter guard of 3)
 MARGIN_MITER_PX = 1.5  # with the miter test every mask ends half a pixel outside the cap
+#: the miter margin of a frame of triangles only: a triangle's mask ends half a ramp outside its ramped
+#: edges, gpstep's ramp 1/delta = sqrt((|dG/dx|^2 + |dG/dy|^2) / 2) <= the tile's largest pixel angle p,
+#: pstep's |grad g| <= sqrt(2) p (equal only on a fully sheared pixel frame): half a ramp <= 0.71 p.
+#: Not for lines and particles: a particle's cap test, scaled by 1 / sin(cap radius), has a ramp up to
+#: twice as wide on a cap smaller than a pixel (a particle lost 0.012 of a pixel at 0.75 on the sheared
+#: map of test_binning_loses_nothing_on_a_sheared_map), and a line's profile reaches its half width more.
+#: 1.5 against 0.75: the soup's fine lists 23% (fisheye) and 31% (mirror dome) longer; 0.5 loses
+#: fragments (test_a_seam_and_the_map_border_lose_no_fragment)
+MARGIN_TIGHT_PX = 0.75
 
 
 def tile_cones(dirs: np.ndarray, valid: np.ndarray, tile: int, dgx: np.ndarray, dgy: np.ndarray,

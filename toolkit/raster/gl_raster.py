@@ -56,7 +56,7 @@ from toolkit.gl.buffers import BufferPool
 from toolkit.gl.shaders import context_programs
 from toolkit.gl.shaders import set_uniform as _set
 from toolkit.projection.base import small_pages
-from toolkit.raster.binning import MARGIN_MITER_PX, MARGIN_PX, coarse_lists, prim_bins
+from toolkit.raster.binning import MARGIN_MITER_PX, MARGIN_PX, MARGIN_TIGHT_PX, coarse_lists, prim_bins
 from toolkit.raster.dispatch import (  # noqa: F401  (re-exported: imported from here)
     CHUNK_SIZES,
     PACK_ROWS,
@@ -239,14 +239,17 @@ class Rasterizer:
         pix_init[:, 3] = -1.0
         self.pixg_buf = ctx.buffer(pix_init.tobytes())
         # binning levels: fine tiles of `tile` px, then `coarse` times larger until >= 128 px; the
-        # top level is binned in numpy, the others on the GPU. Cones for both ramp margins.
+        # top level is binned in numpy, the others on the GPU. Cones for each ramp margin: True the miter
+        # test's, False without it, "tight" the miter test's for frames of triangles only (direction maps;
+        # a world map's cones, made per eye by world_gl, have the other two)
+        self._tight = world is None
         self.levels = []
         px = tile
         while True:
             lv = {"px": px, "ny": -(-self.H // px), "nx": -(-self.W // px)}
             lv["n"] = lv["ny"] * lv["nx"]
-            for miter in (True, False):
-                lv[("buf", miter)] = ctx.buffer(reserve=lv["n"] * 32)
+            for key in CONE_SETS:
+                lv[("buf", key)] = ctx.buffer(reserve=lv["n"] * 32)
             self.levels.append(lv)
             if px >= 128 or (lv["nx"] == 1 and lv["ny"] == 1):
                 break
@@ -346,9 +349,10 @@ class Rasterizer:
             serial = merge or lv["px"] <= SERIAL_CONE_PX
             cones = self._cones_merge if merge else (self._cones_serial if serial else self._cones)
             _set(cones, "size", (self.W, self.H))
-            _set(cones, "margins", (float(MARGIN_MITER_PX), float(MARGIN_PX)))
+            _set(cones, "margins", (float(MARGIN_MITER_PX), float(MARGIN_PX), float(MARGIN_TIGHT_PX)))
             lv[("buf", True)].bind_to_storage_buffer(2)
             lv[("buf", False)].bind_to_storage_buffer(3)
+            lv[("buf", "tight")].bind_to_storage_buffer(5)
             _set(cones, "tile", lv["px"])
             _set(cones, "ntiles", (lv["nx"], lv["ny"]))
             if merge:
@@ -365,11 +369,11 @@ class Rasterizer:
         self._corners.run(-(-self.n_tiles // 64))
         ctx.memory_barrier()
         for lv in self.levels:  # CPU copies are stale now
-            lv.pop(("cones", True), None)
-            lv.pop(("cones", False), None)
+            for key in CONE_SETS:
+                lv.pop(("cones", key), None)
         top = self.levels[-1]
-        for miter in (True, False):
-            self._level_cones(len(self.levels) - 1, miter)
+        for key in CONE_SETS:
+            self._level_cones(len(self.levels) - 1, key)
         # the map's largest pixel angle (the top level's tiles cover every pixel)
         self.pixel_angle = float(top[("cones", True)][:, 1, 2].max()) if top["n"] else 0.0
         # tiles without a valid pixel never get a primitive: their output is cleared here, once per map
@@ -397,9 +401,9 @@ class Rasterizer:
         clear.run(self.n_tiles)
         self.ctx.memory_barrier()
 
-    def _level_cones(self, k: int, miter: bool) -> np.ndarray:
+    def _level_cones(self, k: int, miter) -> np.ndarray:
         """Cones ``(n, 2, 4)`` of binning level ``k`` on the CPU (the top level's are kept; finer ones are
-        read back when a frame needs them, see :meth:`render`)."""
+        read back when a frame needs them, see :meth:`render`); ``miter``: a key of :data:`CONE_SETS`."""
         lv = self.levels[k]
         if ("cones", miter) not in lv:
             lv[("cones", miter)] = np.frombuffer(lv[("buf", miter)].read(), dtype=np.float32).reshape(-1, 2, 4).astype(np.float64)
@@ -521,8 +525,14 @@ class Rasterizer:
          tb) = (S.prims, S.Pc, S.F, S.n_drawn, S.prim_buf, S.pbin_buf, S.gflags, S.fl_cpu, S.ids, S.bin_axes, S.bin_rec,
                 S.mats, S.texdata, S.lights, S.tg, S.tb)
 
+        # the cones of this frame's margin: a frame of triangles only under the miter test takes the
+        # tight ones (MARGIN_TIGHT_PX); lines and particles reach further (binning.MARGIN_TIGHT_PX)
+        sprites = bool(Pc) and bool(np.any(np.asarray(prims.kind) != TRI))
+        cone_key = "tight" if (miter and self._tight and not sprites) else bool(miter)
+        self.last_margin_px = (MARGIN_TIGHT_PX if cone_key == "tight" else MARGIN_MITER_PX if miter else MARGIN_PX)
+
         def top_lists(k):
-            off, lst = coarse_lists(self._level_cones(k, miter), bin_axes, bin_rec)
+            off, lst = coarse_lists(self._level_cones(k, cone_key), bin_axes, bin_rec)
             return off, (lst if ids is None else ids[lst])
 
         # the CPU bins the top level; a GPU invocation then walks one parent list, so no list may be
@@ -592,8 +602,8 @@ class Rasterizer:
                                                              "RAMPED_CORNERS": int(RAMPED_CORNERS),
                                                              "CORNERS": int(CORNER_TEST and edge
                                                                             and k == len(chain) - 1)})
-            _set(binp, "margin_px", float(MARGIN_MITER_PX if miter else MARGIN_PX))
-            child[("buf", bool(miter))].bind_to_storage_buffer(3)
+            _set(binp, "margin_px", float(self.last_margin_px))
+            child[("buf", cone_key)].bind_to_storage_buffer(3)
             list_bufs[k - 1].bind_to_storage_buffer(5)
             if bin_tex:
                 self._btex["plist"].bind(list_bufs[k - 1], 7)
@@ -736,7 +746,8 @@ class Rasterizer:
     def release(self) -> None:
         for b in [self.map_buf, self.deriv_buf, self.pixg_buf, self.out_buf, self.nrm_buf, self.corner_buf,
                   *([self.res_buf] if self.res_buf is not None else []),
-                  *[lv[("buf", m)] for lv in self.levels for m in (True, False)], *self._bufs.values()]:
+                  *[lv[("buf", m)] for lv in self.levels for m in CONE_SETS],
+                  *self._bufs.values()]:
             b.release()
         if self._frag is not None:
             self._frag.release()
@@ -761,6 +772,10 @@ class Rasterizer:
     def __exit__(self, *exc):
         self.release()
 
+
+#: the binning cones' margins (keys of a level's buffers): True the miter test's (binning.MARGIN_MITER_PX),
+#: False without it (MARGIN_PX), "tight" the miter test's for frames of triangles only (MARGIN_TIGHT_PX)
+CONE_SETS = (True, False, "tight")
 
 #: a grown buffer's size is a multiple of this: 3840 = lcm of the record sizes in bytes (4, 8, 16, 48 for
 #: lights and pixel states, 80 for materials, 256 for primitives), so a whole buffer still reshapes to records
