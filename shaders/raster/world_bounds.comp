@@ -2,7 +2,7 @@
 // Per viewer move, O(tiles): the binning bounds of a world-position map seen from the eye, from the
 // bounds of each tile's surface points computed once per bake (toolkit/raster/map_input.py
 // world_tile_bounds, world_tile_corner_input). float64 numpy twins: world_cones, world_corners.
-// CORNERS 0: one binning level's tile cones, for the two ramp margins (the layout of tile_cones.comp):
+// CORNERS 0: one binning level's tile cones, for the three ramp margins (the layout of tile_cones.comp):
 //   axis normalize(C - O), half-angle asin(R / |C - O|) + 1e-5 + margin * pmax with
 //   pmax = dS / (|C - O| - R - dS); pi where the eye is that near or the cone reaches 90 deg; -1 unlit.
 // CORNERS 1: the finest tiles' corner bounds and edge planes (the layout of tile_corners.comp).
@@ -18,20 +18,22 @@ layout(std430, binding = 2) writeonly buffer Corners { vec4 corners[]; };
 #else
 layout(std430, binding = 2) writeonly buffer ConesMiter { vec4 cones_miter[]; };
 layout(std430, binding = 3) writeonly buffer ConesPlain { vec4 cones_plain[]; };
-uniform vec2 margins;   // (miter margin, plain margin) in pixels
+layout(std430, binding = 5) writeonly buffer ConesTight { vec4 cones_tight[]; };  // frames of triangles only
+uniform vec3 margins;   // (miter margin, plain margin, tight margin) in pixels
 #endif
 uniform int n_tiles;
 uniform vec3 eye_rel;   // the eye relative to the map's origin, metres
 
 #if !CORNERS
-void write_cone(int t, vec3 axis, float ang, float pmax, bool lit, bool far_ok, float margin, bool miter) {
+void write_cone(int t, vec3 axis, float ang, float pmax, bool lit, bool far_ok, float margin, int set) {
     float g = far_ok ? ang + margin * pmax : 3.14159265358979;
     if (g >= 1.5707963267949) g = 3.14159265358979;
     g = lit ? g : -1.0;
     float gc = clamp(g, 0.0, 3.14159265358979);
     vec4 a = vec4(axis, g), b = vec4(cos(gc), sin(gc), pmax, 0.0);
-    if (miter) { cones_miter[2 * t] = a; cones_miter[2 * t + 1] = b; }
-    else { cones_plain[2 * t] = a; cones_plain[2 * t + 1] = b; }
+    if (set == 0) { cones_miter[2 * t] = a; cones_miter[2 * t + 1] = b; }
+    else if (set == 1) { cones_plain[2 * t] = a; cones_plain[2 * t + 1] = b; }
+    else { cones_tight[2 * t] = a; cones_tight[2 * t + 1] = b; }
 }
 #endif
 
@@ -49,8 +51,9 @@ void main() {
     vec3 axis = d > 0.0 ? rel / d : vec3(0.0);
     float ang = vstk_asin(d > 0.0 ? min(r / d, 1.0) : 1.0) + 1e-5;
     float pmax = far_ok ? min(ds / near, 2.0) : 2.0;
-    write_cone(t, axis, ang, pmax, lit, far_ok, margins.x, true);
-    write_cone(t, axis, ang, pmax, lit, far_ok, margins.y, false);
+    write_cone(t, axis, ang, pmax, lit, far_ok, margins.x, 0);
+    write_cone(t, axis, ang, pmax, lit, far_ok, margins.y, 1);
+    write_cone(t, axis, ang, pmax, lit, far_ok, margins.z, 2);
 #else
     float dmin = d - b0.w, dmax = d + b0.w;
     vec4 i0 = cin[4 * t], i1 = cin[4 * t + 1], i2 = cin[4 * t + 2], i3 = cin[4 * t + 3];

@@ -239,10 +239,9 @@ class Rasterizer:
         pix_init[:, 3] = -1.0
         self.pixg_buf = ctx.buffer(pix_init.tobytes())
         # binning levels: fine tiles of `tile` px, then `coarse` times larger until >= 128 px; the
-        # top level is binned in numpy, the others on the GPU. Cones for each ramp margin: True the miter
-        # test's, False without it, "tight" the miter test's for frames of triangles only (direction maps;
-        # a world map's cones, made per eye by world_gl, have the other two)
-        self._tight = world is None
+        # top level is binned in numpy, the others on the GPU. Cones for each ramp margin (CONE_SETS): True
+        # the miter test's, False without it, "tight" the miter test's for frames of triangles only (a
+        # world map's are made per eye by world_bounds.comp, a direction map's once by tile_cones.comp)
         self.levels = []
         px = tile
         while True:
@@ -528,7 +527,7 @@ class Rasterizer:
         # the cones of this frame's margin: a frame of triangles only under the miter test takes the
         # tight ones (MARGIN_TIGHT_PX); lines and particles reach further (binning.MARGIN_TIGHT_PX)
         sprites = bool(Pc) and bool(np.any(np.asarray(prims.kind) != TRI))
-        cone_key = "tight" if (miter and self._tight and not sprites) else bool(miter)
+        cone_key = "tight" if (miter and not sprites) else bool(miter)
         self.last_margin_px = (MARGIN_TIGHT_PX if cone_key == "tight" else MARGIN_MITER_PX if miter else MARGIN_PX)
 
         def top_lists(k):

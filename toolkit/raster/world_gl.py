@@ -20,7 +20,7 @@ import numpy as np
 from toolkit.gl import load_shader
 from toolkit.gl import buffer_texture
 from toolkit.gl.shaders import set_uniform as _set
-from toolkit.raster.binning import MARGIN_MITER_PX, MARGIN_PX
+from toolkit.raster.binning import MARGIN_MITER_PX, MARGIN_PX, MARGIN_TIGHT_PX
 
 #: the world buffer texture's unit and the occlusion cube's (raster.comp, map_world.glsl)
 WORLD_UNIT = 9
@@ -59,15 +59,16 @@ def world_move(r, eye) -> float:
     er = tuple(float(x) for x in e)
     cones = r._wprog[0]
     _set(cones, "eye_rel", er)
-    _set(cones, "margins", (float(MARGIN_MITER_PX), float(MARGIN_PX)))
+    _set(cones, "margins", (float(MARGIN_MITER_PX), float(MARGIN_PX), float(MARGIN_TIGHT_PX)))
     for lv in r.levels:
         lv["wbounds"].bind_to_storage_buffer(0)
         lv[("buf", True)].bind_to_storage_buffer(2)
         lv[("buf", False)].bind_to_storage_buffer(3)
+        lv[("buf", "tight")].bind_to_storage_buffer(5)
         _set(cones, "n_tiles", lv["n"])
         cones.run(-(-lv["n"] // 64))
-        lv.pop(("cones", True), None)  # CPU copies are stale now
-        lv.pop(("cones", False), None)
+        for key in (True, False, "tight"):
+            lv.pop(("cones", key), None)  # CPU copies are stale now
     corners = r._wprog[1]
     _set(corners, "eye_rel", er)
     _set(corners, "n_tiles", r.n_tiles)
@@ -77,8 +78,8 @@ def world_move(r, eye) -> float:
     corners.run(-(-r.n_tiles // 64))
     r.ctx.memory_barrier()
     top = len(r.levels) - 1
-    for miter in (True, False):
-        r._level_cones(top, miter)
+    for key in (True, False, "tight"):
+        r._level_cones(top, key)
     c = r.levels[top][("cones", True)]
     r.pixel_angle = float(c[:, 1, 2].max()) if len(c) else 0.0
     r._world_eye = e
