@@ -69,14 +69,15 @@ def test_raster_user_errors(run_cli, tmp_path, args, msg):
     assert msg in err and "Traceback" not in err
 
 
-@pytest.mark.gl
 def test_raster_corner_models(run_cli, tmp_path):
-    """--corners min and overlap differ at the demo's silhouette corners only, and the EXR says which."""
+    """--corners min and overlap differ at the demo's silhouette corners only, and the EXR says which.
+    Through the float64 reference (no shader compiles in the default run: the GL path's corner models
+    are checked against it in tests/raster/test_corners.py)."""
     cov = {}
     for model in ("min", "overlap"):
         out = tmp_path / f"{model}.exr"
-        code, _, err = run_cli("raster", "--map", "fisheye:fov=180", "--size", "96x96", "--eye", "0,0,1.2",
-                               "--corners", model, "-o", out)
+        code, _, err = run_cli("raster", "--map", "fisheye:fov=180", "--size", "64x64", "--eye", "0,0,1.2",
+                               "--corners", model, "--reference", "-o", out)
         assert code == 0, err
         import OpenEXR
 
