@@ -50,6 +50,15 @@ def row_dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return r
 
 
+def row_norm(a: np.ndarray) -> np.ndarray:
+    """``np.linalg.norm(a, axis=-1)`` of an ``(..., 3)`` array, to the bit (:func:`row_dot`'s order).
+
+    >>> row_norm(np.array([[3.0, 4.0, 12.0]])).tolist()
+    [13.0]
+    """
+    return np.sqrt(row_dot(a, a))
+
+
 def reflect(dirs: np.ndarray, normals: np.ndarray) -> np.ndarray:
     """Mirror reflection ``d - 2 (d.n) n`` (eq. 32b), renormalized.
 

@@ -113,8 +113,6 @@ def _trace_chunked(scene, o, d, v, *, max_bounces, require_mirror, progress=None
         a, b = span
         return trace(scene, o[a:b], d[a:b], max_bounces=max_bounces, require_mirror=require_mirror, valid=v[a:b])
 
-    if len(spans) > 1 and workers > 1:
-        scene.prepare()  # the Embree scenes built once, before the threads share them
     if len(spans) <= 1 or workers == 1:
         parts = []
         for span in spans or [(0, n)]:
@@ -122,6 +120,7 @@ def _trace_chunked(scene, o, d, v, *, max_bounces, require_mirror, progress=None
             if progress is not None:
                 progress(span[1] / n if n else 1.0)
     else:
+        scene.prepare()  # the Embree scenes built once, before the threads share them
         done = 0
         parts = [None] * len(spans)
         with ThreadPoolExecutor(max_workers=workers, thread_name_prefix="vstk-trace") as pool:

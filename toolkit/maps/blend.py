@@ -20,6 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from toolkit.bake.mirror import row_norm
 from toolkit.counters import COUNTERS
 from toolkit.projection.maps import PARALLEL_ITEMS, run_together
 from toolkit.raster.vec import _dot, _planes
@@ -53,13 +54,6 @@ def _bilinear(img: np.ndarray, u: np.ndarray, v: np.ndarray) -> np.ndarray:
 NEAREST_K = 8
 
 
-def _norm(a):
-    """``np.linalg.norm(a, axis=-1)`` of an ``(..., 3)`` array, to the bit, in plane arithmetic."""
-    from toolkit.bake.mirror import row_dot
-
-    return np.sqrt(row_dot(a, a))
-
-
 @dataclass
 class CoverageLocator:
     """Finds surface points in one projector's picture (sub-pixel), from its bake."""
@@ -87,7 +81,7 @@ class CoverageLocator:
         threads = 3 if self.hit.size >= PARALLEL_ITEMS else 1  # one each (the OS shares the cores)
         self.tree, self.du, self.dv = run_together(tree, lambda: self._diff(wp, axis=1),
                                                    lambda: self._diff(wp, axis=0), threads=threads)
-        foot = np.maximum(_norm(self.du), _norm(self.dv))
+        foot = np.maximum(row_norm(self.du), row_norm(self.dv))
         self.footprint = foot
         # search radius for the k-d tree: the largest footprint, but not beyond 4x the 99.9th
         # percentile (a few pixels straddling a depth jump would make every search slow)
@@ -106,7 +100,7 @@ class CoverageLocator:
         b = tuple(slice(1, None) if k == axis else slice(None) for k in range(2))
         step = wp[b] - wp[a]  # S(next) - S(this): the forward difference of a, the backward one of b
         same = hit[a] & hit[b] & (sid[a] == sid[b])
-        length = _norm(step)  # np.linalg.norm's sum order, as the steps' lengths always were
+        length = row_norm(step)  # np.linalg.norm's sum order, as the steps' lengths always were
         if self.normals is not None:
             # a step to a neighbour must run along the surface (within 30 degrees of the tangent
             # plane); a jump in depth on the same mesh (a pillar in front of a wall) must not count

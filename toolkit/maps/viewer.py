@@ -52,11 +52,11 @@ def viewer_dir(points, eye, normals=None):
     >>> d.tolist(), ok.tolist()
     ([[0.0, 0.6, 0.8]], [True])
     """
-    from toolkit.bake.mirror import row_dot  # numpy's sums to the bit, in plane arithmetic
+    from toolkit.bake.mirror import row_dot, row_norm  # numpy's sums to the bit, in plane arithmetic
 
     s = np.asarray(points, dtype=np.float64)
     rel = s - _eye(eye)
-    dist = np.sqrt(row_dot(rel, rel))
+    dist = row_norm(rel)
     valid = dist > EYE_EPS_M
     if normals is not None:
         valid &= row_dot(np.asarray(normals, dtype=np.float64), rel) < 0.0

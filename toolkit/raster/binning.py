@@ -27,6 +27,10 @@ MARGIN_MITER_PX = 1.5  # with the miter test every mask ends half a pixel outsid
 #: 1.5 against 0.75: the soup's fine lists 23% (fisheye) and 31% (mirror dome) longer; 0.5 loses
 #: fragments (test_a_seam_and_the_map_border_lose_no_fragment)
 MARGIN_TIGHT_PX = 0.75
+#: the sets of binning cones by margin (the keys of a level's cone buffers in the rasterizer): True the miter
+#: test's (MARGIN_MITER_PX), False without it (MARGIN_PX), "tight" the miter test's for frames of
+#: triangles only (MARGIN_TIGHT_PX)
+CONE_SETS = (True, False, "tight")
 
 
 def tile_cones(dirs: np.ndarray, valid: np.ndarray, tile: int, dgx: np.ndarray, dgy: np.ndarray,

@@ -172,7 +172,7 @@ class FragmentBackend:
         self._tex["prim"].bind(S.prim_buf, 5)
         self._tex["pbin"].bind(S.pbin_buf, 6)
         self.lookup.texture.use(4)
-        kinds = set(np.unique(S.prims.kind).tolist()) | ({TRI} if S.n_drawn > S.Pc else set())
+        kinds = S.kinds
         kdefs = {"HAS_TRI": int(TRI in kinds), "HAS_LINE": int(LINE in kinds), "HAS_PARTICLE": int(PARTICLE in kinds)}
         fp = self._compute("raster/frag_footprint.comp", {**kdefs, "STEP": STEP_CODES[step]})
         self._tex["deriv"].bind(r.deriv_buf, 3)

@@ -56,7 +56,7 @@ from toolkit.gl.buffers import BufferPool
 from toolkit.gl.shaders import context_programs
 from toolkit.gl.shaders import set_uniform as _set
 from toolkit.projection.base import small_pages
-from toolkit.raster.binning import MARGIN_MITER_PX, MARGIN_PX, MARGIN_TIGHT_PX, coarse_lists, prim_bins
+from toolkit.raster.binning import CONE_SETS, MARGIN_MITER_PX, MARGIN_PX, MARGIN_TIGHT_PX, coarse_lists, prim_bins
 from toolkit.raster.dispatch import (  # noqa: F401  (re-exported: imported from here)
     CHUNK_SIZES,
     PACK_ROWS,
@@ -400,13 +400,13 @@ class Rasterizer:
         clear.run(self.n_tiles)
         self.ctx.memory_barrier()
 
-    def _level_cones(self, k: int, miter) -> np.ndarray:
+    def _level_cones(self, k: int, key) -> np.ndarray:
         """Cones ``(n, 2, 4)`` of binning level ``k`` on the CPU (the top level's are kept; finer ones are
-        read back when a frame needs them, see :meth:`render`); ``miter``: a key of :data:`CONE_SETS`."""
+        read back when a frame needs them, see :meth:`render`); ``key``: one of :data:`binning.CONE_SETS`."""
         lv = self.levels[k]
-        if ("cones", miter) not in lv:
-            lv[("cones", miter)] = np.frombuffer(lv[("buf", miter)].read(), dtype=np.float32).reshape(-1, 2, 4).astype(np.float64)
-        return lv[("cones", miter)]
+        if ("cones", key) not in lv:
+            lv[("cones", key)] = np.frombuffer(lv[("buf", key)].read(), dtype=np.float32).reshape(-1, 2, 4).astype(np.float64)
+        return lv[("cones", key)]
 
     def derivatives(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The GPU-computed ``dG/dx (H, W, 3)``, ``dG/dy (H, W, 3)`` and delta ``(H, W)`` (float32)."""
@@ -433,7 +433,7 @@ class Rasterizer:
         Phong meshes (depth mode), the CPU primitives of the rest, packed into the ``prims`` / ``pbin``
         buffers; returns a namespace (``prims``, ``Pc``, ``F``, ``n_drawn``, ``prim_buf``, ``pbin_buf``,
         ``gflags``, ``fl_cpu``, ``ids`` (the drawn records, ``None``: all ``Pc``), ``bin_axes``, ``bin_rec``,
-        ``mats``, ``texdata``, ``lights``, times ``tg``, ``tb``)."""
+        ``mats``, ``texdata``, ``lights``, ``kinds`` (the primitive kinds drawn), times ``tg``, ``tb``)."""
         ctx = self.ctx
         gidx = gpu_meshes(scene) if setup != "cpu" and hsr == "depth" else []
         if gidx:
@@ -477,10 +477,11 @@ class Rasterizer:
             bin_rec = np.concatenate([gb, bins])
         else:
             ids, bin_axes, bin_rec = None, prims.cap[:, :3], bins
+        kinds = set(np.unique(prims.kind).tolist()) | ({TRI} if n_drawn > Pc else set())
         tb = time.perf_counter()
         return types.SimpleNamespace(prims=prims, Pc=Pc, F=F, n_drawn=n_drawn, prim_buf=prim_buf, pbin_buf=pbin_buf,
                                      gflags=gflags, fl_cpu=fl_cpu, ids=ids, bin_axes=bin_axes, bin_rec=bin_rec,
-                                     mats=mats, texdata=texdata, lights=lights, tg=tg, tb=tb)
+                                     mats=mats, texdata=texdata, lights=lights, kinds=kinds, tg=tg, tb=tb)
 
     def render(self, scene, eye, step: str = "pstep", hsr: str = "depth", *, ramp: str = "grad",
                miter: bool = True, cull_back: bool = False, readback: bool = True, setup: str = "auto",
@@ -526,8 +527,8 @@ class Rasterizer:
 
         # the cones of this frame's margin: a frame of triangles only under the miter test takes the
         # tight ones (MARGIN_TIGHT_PX); lines and particles reach further (binning.MARGIN_TIGHT_PX)
-        sprites = bool(Pc) and bool(np.any(np.asarray(prims.kind) != TRI))
-        cone_key = "tight" if (miter and not sprites) else bool(miter)
+        kinds = S.kinds
+        cone_key = "tight" if (miter and not (kinds - {TRI})) else bool(miter)
         self.last_margin_px = (MARGIN_TIGHT_PX if cone_key == "tight" else MARGIN_MITER_PX if miter else MARGIN_PX)
 
         def top_lists(k):
@@ -575,7 +576,6 @@ class Rasterizer:
             from toolkit.raster.world_gl import world_defines
 
             world_defs = world_defines(self)
-        kinds = set(np.unique(prims.kind).tolist()) | ({TRI} if n_drawn > Pc else set())
         fl = fl_cpu | gflags
         defines.update({"HAS_TRI": int(TRI in kinds), "HAS_LINE": int(LINE in kinds),
                         "HAS_PARTICLE": int(PARTICLE in kinds), "NEED_TEX": int(bool(fl & FLAG_TEXTURE)),
@@ -771,10 +771,6 @@ class Rasterizer:
     def __exit__(self, *exc):
         self.release()
 
-
-#: the binning cones' margins (keys of a level's buffers): True the miter test's (binning.MARGIN_MITER_PX),
-#: False without it (MARGIN_PX), "tight" the miter test's for frames of triangles only (MARGIN_TIGHT_PX)
-CONE_SETS = (True, False, "tight")
 
 #: a grown buffer's size is a multiple of this: 3840 = lcm of the record sizes in bytes (4, 8, 16, 48 for
 #: lights and pixel states, 80 for materials, 256 for primitives), so a whole buffer still reshapes to records

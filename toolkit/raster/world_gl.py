@@ -20,7 +20,7 @@ import numpy as np
 from toolkit.gl import load_shader
 from toolkit.gl import buffer_texture
 from toolkit.gl.shaders import set_uniform as _set
-from toolkit.raster.binning import MARGIN_MITER_PX, MARGIN_PX, MARGIN_TIGHT_PX
+from toolkit.raster.binning import CONE_SETS, MARGIN_MITER_PX, MARGIN_PX, MARGIN_TIGHT_PX
 
 #: the world buffer texture's unit and the occlusion cube's (raster.comp, map_world.glsl)
 WORLD_UNIT = 9
@@ -67,7 +67,7 @@ def world_move(r, eye) -> float:
         lv[("buf", "tight")].bind_to_storage_buffer(5)
         _set(cones, "n_tiles", lv["n"])
         cones.run(-(-lv["n"] // 64))
-        for key in (True, False, "tight"):
+        for key in CONE_SETS:
             lv.pop(("cones", key), None)  # CPU copies are stale now
     corners = r._wprog[1]
     _set(corners, "eye_rel", er)
@@ -78,7 +78,7 @@ def world_move(r, eye) -> float:
     corners.run(-(-r.n_tiles // 64))
     r.ctx.memory_barrier()
     top = len(r.levels) - 1
-    for key in (True, False, "tight"):
+    for key in CONE_SETS:
         r._level_cones(top, key)
     c = r.levels[top][("cones", True)]
     r.pixel_angle = float(c[:, 1, 2].max()) if len(c) else 0.0
