@@ -16,7 +16,7 @@ layout(std430, binding = 4) writeonly buffer PBin { vec4 pbin[]; };      // (F,)
 layout(std430, binding = 9) writeonly buffer CapSin { float capsin[]; }; // (F,) sin of the cap radius
 layout(std430, binding = 5) writeonly buffer State { int state[]; };     // bit 0 drawn, bit 1 flipped
 layout(std430, binding = 6) writeonly buffer Keys { double key[]; };     // |centroid|
-layout(std430, binding = 8) readonly buffer Meta { int fmeta[]; };       // material | flags << 16
+layout(std430, binding = 8) readonly buffer Meta { int fmeta[]; };       // material | flags << 16 | cull << 25
 // COMPACT 1 (back faces culled): two dispatches. PASS 0, one invocation per face, does the winding
 // test only: a culled face gets its state and empty binning record, a kept one is appended to `kept`
 // (any order: every record is written at its face's index). PASS 1, one invocation per kept face, does
@@ -119,7 +119,9 @@ void main() {
     double det_hat = dot3(ah, cross3(bh, ch));
     bool fl = det_hat < 0.0lf;
     bool keep = abs(det_hat) > DET_EPS && la > 0.0lf && lb > 0.0lf && lc > 0.0lf;
-    if (cull_back != 0) keep = keep && fl;  // front faces have det < 0 in the stored winding
+    // front faces have det < 0 in the stored winding; bit 25 of a face's meta: cull its back side
+    // (cull_back "auto", toolkit/raster/topology.py auto_cull), the uniform: every face's
+    if (cull_back != 0 || ((fmeta[f] >> 25) & 1) != 0) keep = keep && fl;
     if (!keep) {  // culled: nothing else is read for it (its key, records and cap stay unset)
         state[f] = int(fl) << 1;
         pbin[f] = vec4(0.0, 0.0, 0.0, 1.0);

@@ -101,3 +101,37 @@ def test_raster_supersample_gl_matches_reference_and_rejects_bad_values(run_cli,
     assert json.loads((tmp_path / "t.json").read_text())["supersample"] == 2
     code, out, err = run_cli(*args[:-1], "7", "-o", tmp_path / "x.png")
     assert code == 2 and "--supersample 7" in err and "allowed" in err
+
+
+def test_raster_cull_modes(run_cli, tmp_path):
+    """--cull on a closed mesh (a sphere in a PLY file): seen from outside, auto (the default) draws its
+    front faces only, as back does, none every face, and every wholly covered pixel is the same; from
+    inside, auto culls nothing. A bad value is a one-line error. Through the float64 reference (no
+    shader compiles in a fresh process)."""
+    import OpenEXR
+    import trimesh
+
+    m = trimesh.creation.icosphere(subdivisions=2, radius=1.0)
+    m.apply_translation((3.0, 0.0, 0.5))
+    m.export(tmp_path / "sphere.ply")
+    got = {}
+    for eye in ("0,0,0", "3,0,0.5"):
+        for mode in ("none", "auto", "back"):
+            out = tmp_path / f"{mode}.exr"
+            code, _, err = run_cli("raster", "--map", "equirect", "--size", "96x48", "--eye", eye,
+                                   "--scene", tmp_path / "sphere.ply", "--cull", mode, "--reference", "-o", out,
+                                   "--timings", tmp_path / f"{mode}.json")
+            assert code == 0, err
+            assert OpenEXR.File(str(out)).header()["vstk.cull"] == mode
+            got[eye, mode] = (read_exr(out), json.loads((tmp_path / f"{mode}.json").read_text())["primitives"])
+    n = {k: v[1] for k, v in got.items()}
+    assert n["0,0,0", "auto"] == n["0,0,0", "back"] < 0.6 * n["0,0,0", "none"]
+    assert n["3,0,0.5", "auto"] == n["3,0,0.5", "none"] == len(m.faces) and n["3,0,0.5", "back"] == 0
+    a, b = got["0,0,0", "auto"][0], got["0,0,0", "none"][0]
+    full = (a["A"] >= 1.0) & (b["A"] >= 1.0)
+    assert full.sum() > 50
+    for ch in "RGBZ":
+        np.testing.assert_array_equal(a[ch][full], b[ch][full])
+    code, _, err = run_cli("raster", "--map", "fisheye:fov=180", "--size", "8x8", "--cull", "front", "-o",
+                           tmp_path / "x.png")
+    assert code != 0 and "--cull 'front' (allowed: auto, back, none)" in err and len(err.strip().splitlines()) == 1

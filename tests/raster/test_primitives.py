@@ -50,7 +50,7 @@ def test_soft_bits_of_a_closed_mesh():
     n_soft = np.unpackbits(out.soft.astype(np.uint8)[:, None], axis=1).sum()
     assert 0 < n_soft < 0.2 * 3 * len(out) and out.soft.max() <= SOFT_ALL  # culled: no folds
     # without culling the silhouette is a fold: the near face ramps it, the far face's ramp moves in
-    both = build_primitives(Scene(meshes=[Mesh((V - V.mean(0)) / 5.0 + c, F)]), EYE)
+    both = build_primitives(Scene(meshes=[Mesh((V - V.mean(0)) / 5.0 + c, F)]), EYE, cull_back=False)
     n_far = np.unpackbits((both.soft >> 3).astype(np.uint8)[:, None], axis=1).sum()
     n_near = np.unpackbits((both.soft & SOFT_ALL).astype(np.uint8)[:, None], axis=1).sum()
     assert n_far > 10 and n_near == n_far  # a closed mesh: every soft edge is a fold

@@ -41,6 +41,8 @@ def register(app: typer.Typer) -> None:
         corners: Optional[str] = typer.Option(None, "--corners", help="how a triangle's edge ramps combine: overlap "
                                               "(default: their pairwise overlaps, exact at a right-angled corner) | "
                                               "min (their minimum, as eq. 1b prints it; corners over-covered)"),
+        cull: str = typer.Option("auto", "--cull", help="back faces: auto (default: those of closed meshes the eye "
+                                 "cannot see, the picture's visible surface unchanged) | back (every mesh's) | none (two-sided)"),
         tile: Optional[int] = typer.Option(None, "--tile", help="tile size in pixels (4, 8, 16; default: the benchmark's fastest, 8)"),
         backend: Optional[str] = typer.Option(None, "--backend", help="compute (tile lists in compute shaders) | fragment "
                                               "(footprints through GL's rasterizer; depth mode, no --supersample); "
@@ -82,6 +84,8 @@ def register(app: typer.Typer) -> None:
                 raise InputError("--backend applies to one frame; a sequence uses the default backend")
             if corners is not None:
                 raise InputError("--corners applies to one frame; a sequence uses the default corner model")
+            if cull != "auto":
+                raise InputError("--cull applies to one frame; a sequence uses the default (auto)")
 
             if reference or repeat != 1 or timings is not None:
                 raise InputError("--reference, --repeat and --timings apply to one frame, not to --frames")
@@ -107,6 +111,10 @@ def register(app: typer.Typer) -> None:
 
         corners = DEFAULT_CORNER_MODEL if corners is None else corners
         check_options(step, hsr, corners=corners)
+        culls = {"auto": "auto", "back": True, "none": False}
+        if cull not in culls:
+            raise InputError(f"--cull {cull!r} (allowed: {', '.join(culls)})")
+        cull_back = culls[cull]
         output_file(output, "-o", (".png", ".exr"))
         output_file(timings, "--timings", (".json",))
         if repeat < 1 or repeat > 10000:
@@ -142,11 +150,13 @@ def register(app: typer.Typer) -> None:
                 from toolkit.raster.reference import rasterize_reference
 
                 if sub is None:
-                    res = rasterize_reference(sc, dirs, valid, e, step=step, hsr=hsr, corners=corners)
+                    res = rasterize_reference(sc, dirs, valid, e, step=step, hsr=hsr, corners=corners,
+                                              cull_back=cull_back)
                 else:
                     from toolkit.raster.result import box_resolve
 
-                    res = box_resolve(rasterize_reference(sc, sub[0], sub[1], e, step=step, hsr=hsr, corners=corners),
+                    res = box_resolve(rasterize_reference(sc, sub[0], sub[1], e, step=step, hsr=hsr, corners=corners,
+                                                          cull_back=cull_back),
                                       sub[1], supersample)
                 frame_ms.append(1e3 * (time.perf_counter() - t0))
         else:
@@ -161,7 +171,7 @@ def register(app: typer.Typer) -> None:
                     n = repeat + (1 if repeat > 1 else 0)
                     for i in range(n):
                         t0 = time.perf_counter()
-                        res = r.render(sc, e, step, hsr, readback=(i == n - 1), corners=corners)
+                        res = r.render(sc, e, step, hsr, readback=(i == n - 1), corners=corners, cull_back=cull_back)
                         frame_ms.append(1e3 * (time.perf_counter() - t0))
         steady = frame_ms[1:] if len(frame_ms) > 1 else frame_ms
         if output.suffix.lower() == ".exr":
@@ -171,7 +181,7 @@ def register(app: typer.Typer) -> None:
             write_exr(output, {"R": c[..., 0], "G": c[..., 1], "B": c[..., 2],
                                "A": np.asarray(res.coverage, np.float32), "Z": np.asarray(res.depth, np.float32)},
                       attributes={"vstk.map": map_, "vstk.scene": scene, "vstk.step": step, "vstk.hsr": hsr,
-                                  "vstk.corners": corners})
+                                  "vstk.corners": corners, "vstk.cull": cull})
         else:
             from toolkit.io.images import write_image
 
@@ -183,7 +193,7 @@ def register(app: typer.Typer) -> None:
                    "triangles": sc.triangle_count, "primitives": int(res.primitives if res.primitives is not None else len(res.prims)),
                    "pixels": int(valid.size), "valid_pixels": int(valid.sum()),
                    "size": [int(valid.shape[1]), int(valid.shape[0])], "step": step, "hsr": hsr, "tile": tile,
-                   "backend": backend_used, "corners": corners,
+                   "backend": backend_used, "corners": corners, "cull": cull,
                    "supersample": supersample,
                    "stages_ms": res.timings_ms}
             from toolkit.io.atomic import atomic_write_text

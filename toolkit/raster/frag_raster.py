@@ -150,7 +150,7 @@ class FragmentBackend:
         return {"lookup": 1e3 * (time.perf_counter() - t0)}
 
     # per frame -----------------------------------------------------------------------------------
-    def render(self, scene, eye, step: str, *, ramp: str, miter: bool, cull_back: bool, readback: bool,
+    def render(self, scene, eye, step: str, *, ramp: str, miter: bool, cull_back, readback: bool,
                setup: str, corners: str = "overlap") -> RasterResult:
         import moderngl
 

@@ -69,6 +69,7 @@ from toolkit.raster.dispatch import (  # noqa: F401  (re-exported: imported from
 from toolkit.raster.fragments import DEFAULT_CORNER_MODEL
 from toolkit.raster.gpu_setup import GpuTriangleSetup, gpu_meshes
 from toolkit.raster.primitives import FLAG_BUMP, FLAG_NORMAL, FLAG_TEXTURE, LINE, PARTICLE, TRI, build_primitives
+from toolkit.raster.topology import check_cull
 from toolkit.raster.reference import check_options
 from toolkit.raster import steps as _steps
 from toolkit.raster.steps import DEFAULT_TILE
@@ -428,7 +429,7 @@ class Rasterizer:
     def _reserve(self, name, nbytes):
         return self._bufs.reserve(name, nbytes)
 
-    def _frame_setup(self, scene, eye, hsr: str, cull_back: bool, setup: str):
+    def _frame_setup(self, scene, eye, hsr: str, cull_back, setup: str):
         """The float64 setup of one frame, shared by both backends: the GPU triangle setup of the unlit and
         Phong meshes (depth mode), the CPU primitives of the rest, packed into the ``prims`` / ``pbin``
         buffers; returns a namespace (``prims``, ``Pc``, ``F``, ``n_drawn``, ``prim_buf``, ``pbin_buf``,
@@ -484,7 +485,7 @@ class Rasterizer:
                                      mats=mats, texdata=texdata, lights=lights, kinds=kinds, tg=tg, tb=tb)
 
     def render(self, scene, eye, step: str = "pstep", hsr: str = "depth", *, ramp: str = "grad",
-               miter: bool = True, cull_back: bool = False, readback: bool = True, setup: str = "auto",
+               miter: bool = True, cull_back="auto", readback: bool = True, setup: str = "auto",
                corners: str = DEFAULT_CORNER_MODEL) -> RasterResult:
         """Rasterize one frame of ``scene`` seen from ``eye (3,)`` (world metres).
 
@@ -492,8 +493,11 @@ class Rasterizer:
         ``timings_ms`` = ``setup``, ``upload``, ``gpu`` (binning + raster + shading, finished), ``shading``
         (the per-pixel lighting pass alone, 0 without Phong materials) and ``readback``. ``readback=False`` leaves the arrays empty (for timing the GPU work).
         ``corners``: how a triangle's edge ramps combine (:data:`toolkit.raster.fragments.CORNER_MODELS`).
+        ``cull_back``: False (two-sided), True (every back face culled) or "auto" (the default: the back
+        faces of the closed parts the eye cannot see into, :func:`toolkit.raster.topology.auto_cull`).
         """
         check_options(step, hsr, ramp, corners)
+        check_cull(cull_back)
         if setup not in SETUP_MODES:
             raise InputError(f"setup {setup!r} (allowed: {', '.join(SETUP_MODES)})")
         if setup == "gpu" and hsr != "depth":
@@ -778,7 +782,7 @@ GROW_BYTES = 3840
 
 
 def rasterize(ctx, scene, dirs, valid, eye, *, step: str = "pstep", hsr: str = "depth", tile: int | None = None,
-              ramp: str = "grad", miter: bool = True, cull_back: bool = False, supersample: int = 1,
+              ramp: str = "grad", miter: bool = True, cull_back="auto", supersample: int = 1,
               corners: str = DEFAULT_CORNER_MODEL) -> RasterResult:
     """One-shot :class:`Rasterizer` (uploads the map, renders one frame, releases)."""
     with Rasterizer(ctx, dirs, valid, tile=tile, supersample=supersample) as r:

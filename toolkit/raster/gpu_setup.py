@@ -25,6 +25,7 @@ import numpy as np
 from toolkit.gl import buffer_texture, load_shader
 from toolkit.gl.shaders import context_programs
 from toolkit.raster.primitives import FLAG_BUMP, FLAG_NORMAL, FLAG_TEXTURE, _tangents, _topology
+from toolkit.raster.topology import auto_cull
 
 GPU_SHADINGS = ("unlit", "phong")  # flat and gouraud are lit per face / per vertex on the CPU
 ATTR_ROWS = 8  # record rows 8-15
@@ -85,6 +86,9 @@ class _Static:
     vert_off: list
     flags: int
     bufs: dict
+    meta: np.ndarray  # (F,) int32 as uploaded without cull bits
+    face_off: list  # the first face of each mesh
+    cull: object = False  # the per-face cull bits in the meta buffer now: False (none) or the (F,) mask
 
     def release(self):
         for b in self.bufs.values():
@@ -135,7 +139,7 @@ class GpuTriangleSetup:
             return self._static
         if self._static is not None:
             self._static.release()
-        faces, codes, attrs, metas, checks, vert_off = [], [], [], [], [], []
+        faces, codes, attrs, metas, checks, vert_off, face_off = [], [], [], [], [], [], []
         f0 = v0 = 0
         flags_all = 0
         for i in idx:
@@ -153,25 +157,52 @@ class GpuTriangleSetup:
                 if a is not None:
                     checks.append((a, np.array(a, copy=True)))
             vert_off.append(v0)
+            face_off.append(f0)
             f0 += len(f)
             v0 += len(m.vertices)
         ctx = self.ctx
+        meta = np.concatenate(metas).astype(np.int32)
         bufs = {"faces": ctx.buffer(np.concatenate(faces).astype(np.int32).tobytes()),
                 "code": ctx.buffer(np.concatenate(codes).astype(np.int32).tobytes()),
                 "attr": ctx.buffer(np.concatenate(attrs).tobytes()),
-                "meta": ctx.buffer(np.concatenate(metas).astype(np.int32).tobytes()),
+                "meta": ctx.buffer(meta.tobytes()),
                 "rel": ctx.buffer(reserve=max(24 * v0, 16)),
                 "state": ctx.buffer(reserve=max(4 * f0, 16)),
                 "key": ctx.buffer(reserve=max(8 * f0, 16)),
                 "capsin": ctx.buffer(reserve=max(4 * f0, 16)),
                 "kept": ctx.buffer(reserve=4 * (f0 + 1))}  # count, then the faces kept by the winding pass
         held = [_topology(scene.meshes[i].faces, scene.meshes[i].vertices)[2] for i in idx]
-        self._static = _Static(token, held, checks, f0, v0, vert_off, flags_all, bufs)
+        self._static = _Static(token, held, checks, f0, v0, vert_off, flags_all, bufs, meta, face_off)
         self._rel = np.empty((v0, 3))
         return self._static
 
     # -- per frame --------------------------------------------------------------------------------------
-    def run(self, scene, eye, prim_buf, pbin_buf, *, cull_back: bool = False, idx=None, other_flags: int = 0):
+    def _cull_bits(self, scene, idx, st, eye, cull_back):
+        """The frame's culling as the shader's uniform (True: every face) and the meta buffer's per-face
+        bit 25 (``cull_back="auto"`` with some parts culled and others not: the mask of
+        :func:`toolkit.raster.topology.auto_cull` per mesh). The meta buffer is written again only when
+        the mask changes (the eye crossed into or out of a part)."""
+        if isinstance(cull_back, str):
+            per = [auto_cull(scene.meshes[i].faces, scene.meshes[i].vertices, eye) for i in idx]
+            if all(c is True for c in per):
+                cull_back, mask = True, False
+            elif all(c is False for c in per):
+                cull_back, mask = False, False
+            else:
+                mask = np.zeros(st.n_faces, bool)
+                for c, i, f0 in zip(per, idx, st.face_off):
+                    mask[f0:f0 + len(scene.meshes[i].faces)] = c
+                cull_back = False
+        else:
+            mask = False
+        same = (mask is False and st.cull is False) or (
+            mask is not False and st.cull is not False and np.array_equal(mask, st.cull))
+        if not same:
+            st.bufs["meta"].write((st.meta | (mask.astype(np.int32) << 25) if mask is not False else st.meta).tobytes())
+            st.cull = mask
+        return bool(cull_back), mask is not False
+
+    def run(self, scene, eye, prim_buf, pbin_buf, *, cull_back="auto", idx=None, other_flags: int = 0):
         """Set up the meshes ``idx`` (default :func:`gpu_meshes`) seen from ``eye (3,)`` into the first
         ``F`` records of ``prim_buf`` and binning records of ``pbin_buf`` (both large enough).
         ``other_flags``: the attribute flags of the frame's other primitives; where neither they nor
@@ -188,6 +219,7 @@ class GpuTriangleSetup:
         if F == 0:
             return 0, np.zeros((0, 4), np.float32), np.zeros(0, bool), 0, np.zeros(0)
         eye = np.asarray(eye, dtype=np.float64).reshape(3)
+        cull_back, some = self._cull_bits(scene, idx, st, eye, cull_back)
         rel = self._rel
         for i, v0 in zip(idx, st.vert_off):
             v = scene.meshes[i].vertices
@@ -206,15 +238,15 @@ class GpuTriangleSetup:
             self._btex["faces"].bind(b["faces"], 1)
         groups = -(-F // 64)
         all_rows = int(bool(st.flags or other_flags))
-        if cull_back and COMPACT_CULL:
+        if (cull_back or some) and COMPACT_CULL:
             # the winding pass lists the faces kept, the float64 setup runs on those only (about half)
             b["kept"].write(np.zeros(1, np.int32).tobytes())
-            _uniforms(self._program("cull"), n_faces=F, cull_back=1)
+            _uniforms(self._program("cull"), n_faces=F, cull_back=int(cull_back))
             self._program("cull").run(groups)
             self.ctx.memory_barrier()
             kept = int(np.frombuffer(b["kept"].read(size=4), dtype=np.int32)[0])
             if kept:
-                _uniforms(self._program("tri_kept"), n_faces=F, cull_back=1)
+                _uniforms(self._program("tri_kept"), n_faces=F, cull_back=int(cull_back))
                 self._program("tri_kept").run(-(-kept // 64))
                 self.ctx.memory_barrier()
                 self._bind_soft(b, prim_buf)

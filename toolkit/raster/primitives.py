@@ -8,7 +8,8 @@ Triangle ``A, B, C`` (eye-relative):
 - winding: ``det[A, B, C] = A . (B x C)``; for ``det < 0`` the three tests would select the antipodal
   ghost triangle, so B and C (and their attributes) are swapped: every triangle is drawn two-sided with
   ``det > 0``; ``cull_back`` culls back faces, those whose outward normal ``(B - A) x (C - A)`` points
-  away from the eye (``det > 0`` before the swap); ``|det[A^, B^, C^]| <= 1e-12`` (the eye in the plane,
+  away from the eye (``det > 0`` before the swap): of every mesh (True), or (``"auto"``, the default)
+  of the closed parts where no ray from the eye reaches a back face first (:func:`auto_cull`); ``|det[A^, B^, C^]| <= 1e-12`` (the eye in the plane,
   an edge-on triangle of zero solid angle) is culled, as is a vertex at the eye;
 - edge normals ``n_1 = (A x B)^, n_2 = (B x C)^, n_3 = (C x A)^`` and their lengths ``l_i = |.|``:
   two triangles sharing an edge compute ``A x B`` and ``B x A`` from the same float64 numbers, so their
@@ -47,6 +48,8 @@ from toolkit.raster.topology import (  # noqa: F401  (re-exported: imported from
     SOFT_ALL,
     _soft_bits,
     _topology,
+    auto_cull,
+    check_cull,
     edge_flags,
     edge_topology,
     internal_edges,
@@ -263,9 +266,10 @@ def _front_to_back(key: np.ndarray) -> np.ndarray:
     return order
 
 
-def _setup_mesh(rel: np.ndarray, faces: np.ndarray, *, eye=None, cull_back: bool, sort: bool, threads=None):
+def _setup_mesh(rel: np.ndarray, faces: np.ndarray, *, eye=None, cull_back, sort: bool, threads=None):
     """The triangle setup of one mesh: ``rel - eye (V, 3) float64`` eye-relative vertices (``eye`` None:
-    ``rel`` is eye-relative already), ``faces (F, 3) int``.
+    ``rel`` is eye-relative already), ``faces (F, 3) int``; ``cull_back`` a bool (every face) or a
+    ``(F,) bool`` mask (the faces whose back side is culled, :func:`toolkit.raster.topology.auto_cull`).
 
     Per vertex (once, not per corner): ``|V|`` and ``V^`` (:func:`_vertex_tables`). Per face: winding
     and culling. Per kept face: the sort key, then (``sort``: in front-to-back order, so that the output
@@ -279,6 +283,7 @@ def _setup_mesh(rel: np.ndarray, faces: np.ndarray, *, eye=None, cull_back: bool
     """
     faces = np.asarray(faces, dtype=np.int64)
     F = len(faces)
+    cull_mask = None if isinstance(cull_back, (bool, np.bool_)) else np.asarray(cull_back, dtype=bool)
     vpos, vhat = _vertex_tables(rel, None if eye is None else np.asarray(eye, dtype=np.float64), threads)
     check_v = not vhat[:, 3].all()
     keep = np.empty(F, bool)
@@ -291,10 +296,12 @@ def _setup_mesh(rel: np.ndarray, faces: np.ndarray, *, eye=None, cull_back: bool
         kp = np.abs(det_hat) > DET_EPS
         if check_v:
             kp &= (a_ok > 0) & (b_ok > 0) & (c_ok > 0)
-        if cull_back:
-            # Outward normals follow the stored winding, N = (B - A) x (C - A) (trimesh / OpenGL CCW).
-            # N faces the eye when N . (eye - A) = -det[A, B, C] > 0, so the front faces are the ones
-            # with det < 0 (flipped below) and the back faces, culled, are those with det > 0.
+        # Outward normals follow the stored winding, N = (B - A) x (C - A) (trimesh / OpenGL CCW).
+        # N faces the eye when N . (eye - A) = -det[A, B, C] > 0, so the front faces are the ones
+        # with det < 0 (flipped below) and the back faces, culled, are those with det > 0.
+        if cull_mask is not None:
+            kp &= fl | ~cull_mask[i0:i1]
+        elif cull_back:
             kp &= fl
         flipped[i0:i1], keep[i0:i1] = fl, kp
 
@@ -377,7 +384,7 @@ def _tangents(pos, uv):
     return np.stack([pu, pv], axis=1)
 
 
-def build_primitives(scene, eye, *, cull_back: bool = False, by_kind: bool = False,
+def build_primitives(scene, eye, *, cull_back="auto", by_kind: bool = False,
                      sort_sprites: bool = True) -> Primitives:
     """All primitives of ``scene`` seen from ``eye (3,)`` world metres, sorted front to back
     (``by_kind``: by kind first — triangles, lines, particles — then front to back; the depth and
@@ -389,7 +396,10 @@ def build_primitives(scene, eye, *, cull_back: bool = False, by_kind: bool = Fal
 
     Flat and Gouraud materials are lit here (per face / per vertex, numpy :func:`toolkit.shading.shade`);
     Phong materials get the ``FLAG_NORMAL`` flag and are lit per pixel. Unlit materials carry no normals.
+    ``cull_back`` (:data:`toolkit.raster.topology.CULL_MODES`): "auto" culls only the back faces no
+    ray from the eye can reach first (:func:`toolkit.raster.topology.auto_cull`, per mesh).
     """
+    check_cull(cull_back)
     eye = np.asarray(eye, dtype=np.float64).reshape(3)
     parts = []
     mats = scene.materials
@@ -400,7 +410,8 @@ def build_primitives(scene, eye, *, cull_back: bool = False, by_kind: bool = Fal
         f = mesh.faces
         # sorted front to back by centroid distance, ties in the mesh's face order, after culling; the
         # vertices are moved to the eye's frame in float64 first (V - eye), before any float32
-        fields, kept_idx, fk, flipped = _setup_mesh(mesh.vertices, f, eye=eye, cull_back=cull_back, sort=True)
+        cull = auto_cull(f, mesh.vertices, eye) if isinstance(cull_back, str) else cull_back
+        fields, kept_idx, fk, flipped = _setup_mesh(mesh.vertices, f, eye=eye, cull_back=cull, sort=True)
         P = len(kept_idx)
         if P == 0:
             continue

@@ -57,7 +57,7 @@ def candidate_pairs(prims, G_valid: np.ndarray, margin_rad: float):
 
 
 def rasterize_reference(scene, dirs, valid, eye, *, step: str = "pstep", hsr: str = "depth", ramp: str = "grad",
-                        miter: bool = True, delta: np.ndarray | None = None, cull_back: bool = False,
+                        miter: bool = True, delta: np.ndarray | None = None, cull_back="auto",
                         prims=None, corners: str = DEFAULT_CORNER_MODEL) -> RasterResult:
     """Rasterize ``scene`` into a perspective map in float64.
 
@@ -82,6 +82,9 @@ def rasterize_reference(scene, dirs, valid, eye, *, step: str = "pstep", hsr: st
         gpstep's delta texture; default ``delta_texture(dirs, valid, kind="grad")``: eq. (3a) as printed
         (``kind="eq3a"``) depends on how the pixel frame is oriented against x, y, z and errs by about
         0.03 on the edges of a 90 degree rectilinear map (0.018 with ``"grad"``).
+    cull_back : {False, True, "auto"}
+        Two-sided, every back face culled, or (default) the back faces of the closed parts that the
+        eye cannot see (:func:`toolkit.raster.topology.auto_cull`: the picture does not change).
 
     Returns
     -------

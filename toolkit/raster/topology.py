@@ -214,3 +214,117 @@ def _soft_bits(code: np.ndarray, kept: np.ndarray, flipped: np.ndarray, n_faces:
         soft -= inner.astype(np.int64) << k
         soft += far.astype(np.int64) << (k + 3)
     return soft
+
+
+# -- closed parts: the back faces whose culling changes nothing -------------------------------------------
+#: ``cull_back`` values of the rasterizer: False (every face drawn, two-sided), True (every mesh's back
+#: faces culled), "auto" (the default: a closed part's back faces where the eye cannot see any of them,
+#: :func:`auto_cull`)
+CULL_MODES = (False, True, "auto")
+# the parts of a mesh, per cached topology: id(mate) -> (mate, parts); mate is the array that
+# _TOPOLOGY_CACHE holds under the mesh's content key, so the same content finds its parts again
+_PARTS_CACHE: dict = {}
+_WINDING_TOL = 0.25  # a winding number this close to an integer is that integer (it is one, up to rounding)
+
+
+def check_cull(cull_back) -> None:
+    from toolkit.errors import InputError
+
+    if not any(cull_back is m or (isinstance(m, str) and cull_back == m) for m in CULL_MODES):
+        raise InputError(f"cull_back {cull_back!r} (allowed: False, True, 'auto')")
+
+
+def closed_parts(faces: np.ndarray, vertices: np.ndarray):
+    """The connected parts of a mesh (faces joined by the mates of :func:`edge_topology`), computed once
+    per mesh content and cached with its topology.
+
+    Returns a namespace: ``label (F,) int64`` the part of each face; per part ``usable (C,) bool``
+    (closed: every edge of it has a mate running the other way, so it is a consistently oriented
+    closed surface, and of a volume not negligible against its faces'), ``outward (C,) bool`` (its
+    signed volume, ``sum det[A, B, C] / 6`` in the stored winding, is positive: the normals
+    ``(B - A) x (C - A)`` point out of it) and the bounding box ``lo, hi (C, 3)`` of its vertices.
+    """
+    from types import SimpleNamespace
+
+    mate, same, _ = _topology(faces, vertices)
+    hit = _PARTS_CACHE.get(id(mate))
+    if hit is not None and hit[0] is mate:
+        return hit[1]
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    faces = np.asarray(faces, dtype=np.int64)
+    vertices = np.asarray(vertices, dtype=np.float64)
+    F = len(faces)
+    e = np.flatnonzero(mate >= 0)
+    graph = coo_matrix((np.ones(len(e), np.int8), (e // 3, mate[e] // 3)), shape=(F, F))
+    C, label = connected_components(graph, directed=False)
+    label = label.astype(np.int64)
+    bad = ((mate < 0) | same).reshape(F, 3).any(axis=1)
+    closed = np.bincount(label, weights=bad, minlength=C) == 0
+    corners = vertices[faces]  # (F, 3, 3)
+    order = np.argsort(label, kind="stable")
+    starts = np.searchsorted(label[order], np.arange(C))
+    lo = np.minimum.reduceat(corners.min(axis=1)[order], starts, axis=0)
+    hi = np.maximum.reduceat(corners.max(axis=1)[order], starts, axis=0)
+    # the signed volume about each part's box centre (a closed part's is the same about any point)
+    rel = corners - (0.5 * (lo + hi))[label][:, None, :]
+    det = np.einsum("ij,ij->i", rel[:, 0], np.cross(rel[:, 1], rel[:, 2]))
+    vol = np.bincount(label, weights=det, minlength=C)
+    size = np.bincount(label, weights=np.abs(det), minlength=C)
+    parts = SimpleNamespace(label=label, usable=closed & (np.abs(vol) > 1e-9 * size), outward=vol > 0,
+                            lo=lo, hi=hi, n=C)
+    if len(_PARTS_CACHE) >= _TOPOLOGY_CACHE_SIZE:
+        _PARTS_CACHE.pop(next(iter(_PARTS_CACHE)))
+    _PARTS_CACHE[id(mate)] = (mate, parts)
+    return parts
+
+
+def winding_numbers(faces: np.ndarray, vertices: np.ndarray, point, label: np.ndarray, n: int) -> np.ndarray:
+    """The winding number ``(n,)`` of each part ``label`` of the triangles about ``point (3,)``: the sum of
+    their signed solid angles over 4 pi (van Oosterom and Strackee: ``tan(O / 2) = a . (b x c) /
+    (|a| |b| |c| + (a . b) |c| + (a . c) |b| + (b . c) |a|)``, ``a, b, c`` the corners relative to the
+    point, float64). +1 inside a part whose normals point out, -1 inside one whose normals point in."""
+    corners = np.asarray(vertices, dtype=np.float64)[np.asarray(faces, dtype=np.int64)] - np.asarray(point, float)
+    a, b, c = corners[:, 0], corners[:, 1], corners[:, 2]
+    la, lb, lc = (np.sqrt(np.einsum("ij,ij->i", x, x)) for x in (a, b, c))
+    num = np.einsum("ij,ij->i", a, np.cross(b, c))
+    den = (la * lb * lc + np.einsum("ij,ij->i", a, b) * lc + np.einsum("ij,ij->i", a, c) * lb
+           + np.einsum("ij,ij->i", b, c) * la)
+    return np.bincount(label, weights=2.0 * np.arctan2(num, den), minlength=n) / (4.0 * np.pi)
+
+
+def auto_cull(faces: np.ndarray, vertices: np.ndarray, eye) -> "bool | np.ndarray":
+    """Which faces of a mesh to cull as back faces, seen from ``eye (3,)``, so that the picture cannot
+    change (``cull_back="auto"``): the faces of each usable part (:func:`closed_parts`) where the eye
+    lies at the part's lowest winding number: outside a part whose normals point out (an object), inside
+    one whose normals point in (a room). From there every ray's first crossing of the part enters it
+    through a face towards the eye, so each back face lies behind a front face of its own part.
+
+    The eye outside a part's bounding box is outside the part (O(parts) per frame, the boxes are
+    cached); only the parts whose box holds the eye sum their solid angles (O(faces of those parts)).
+    A winding number off an integer (the eye on the surface) culls nothing of that part. Assumes the
+    parts do not intersect themselves (winding numbers 0 and +-1 only), as a mesh that bounds a solid.
+
+    Returns True (every face), False (none) or a ``(F,) bool`` mask.
+    """
+    if len(faces) == 0:
+        return False
+    p = closed_parts(faces, vertices)
+    if not p.usable.any():
+        return False
+    eye = np.asarray(eye, dtype=np.float64).reshape(3)
+    pad = 1e-9 * (np.abs(p.lo) + np.abs(p.hi) + (p.hi - p.lo)).max(axis=1, keepdims=True)
+    in_box = np.all((eye >= p.lo - pad) & (eye <= p.hi + pad), axis=1)
+    ok = p.usable & p.outward & ~in_box  # an object the eye is outside of
+    check = p.usable & in_box
+    if check.any():
+        sel = check[p.label]
+        w = winding_numbers(np.asarray(faces)[sel], vertices, eye, p.label[sel], p.n)
+        at_low = np.where(p.outward, np.abs(w) < _WINDING_TOL, np.abs(w + 1.0) < _WINDING_TOL)
+        ok |= check & at_low
+    if ok.all():
+        return True
+    if not ok.any():
+        return False
+    return ok[p.label]
