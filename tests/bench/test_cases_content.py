@@ -66,7 +66,15 @@ def test_every_class_has_content_for_both_paths(cid):
         len(p.centers) for p in c.scene.particles)
     assert n_sphere > 10
     assert c.tris.n_triangles + (0 if c.sprites is None else len(c.sprites[0])) >= n_sphere - 100
-    assert c.cull_back == (cid == "closed")
+    assert c.cull_back == "auto"  # the default, for every class
+    if cid in ("closed", "soup", "large"):  # the baselines draw the faces the sphere rasterizer draws
+        from toolkit.bench.baselines import faces_drawn
+        from toolkit.raster.primitives import build_primitives
+
+        n_drawn = len(faces_drawn(c.tris.vertices, c.tris.faces, np.zeros(3)))
+        n_sphere_drawn = len(build_primitives(c.scene, np.zeros(3)))
+        assert abs(n_drawn - n_sphere_drawn) <= 0.01 * len(c.tris.faces)  # edge-on faces aside
+        assert (n_drawn < 0.6 * len(c.tris.faces)) == (cid == "closed")
 
 
 def test_sprites_give_the_sphere_silhouette(gl_ctx):

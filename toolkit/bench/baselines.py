@@ -26,6 +26,22 @@ class Frame:
     depth: np.ndarray
 
 
+def faces_drawn(vertices: np.ndarray, faces: np.ndarray, eye) -> np.ndarray:
+    """The faces the sphere rasterizer draws by default (``cull_back="auto"``): the front faces of the
+    closed parts whose back faces :func:`toolkit.raster.topology.auto_cull` culls, every face of the
+    rest. The GL baselines draw the same set, so that no method is spared the back faces another draws
+    (GL's own face culling would drop the same faces)."""
+    from toolkit.raster.topology import auto_cull
+
+    faces = np.asarray(faces)
+    m = auto_cull(faces, vertices, eye)
+    if m is False:
+        return faces
+    rel = np.asarray(vertices, dtype=np.float64) - np.asarray(eye, dtype=np.float64)
+    det = np.einsum("ij,ij->i", rel[faces[:, 0]], np.cross(rel[faces[:, 1]], rel[faces[:, 2]]))
+    return faces[(det <= 0) | ~np.asarray(m, dtype=bool)]  # normals (B - A) x (C - A) towards the eye
+
+
 def subpixel_offsets(n: int) -> np.ndarray:
     """Centres of an ``n x n`` grid inside a pixel, as offsets in pixels from the pixel centre: ``(n*n, 2)``."""
     g = (np.arange(n) + 0.5) / n - 0.5

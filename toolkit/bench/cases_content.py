@@ -101,11 +101,19 @@ class ContentMethods:
             "big prims": r.last_lists.get("big prims", 0)})
         return frame_of(res)
 
+    def _faces(self):
+        """The faces the baselines draw: those the sphere rasterizer draws with this class's culling."""
+        from toolkit.bench.baselines import faces_drawn
+
+        if self.c.cull_back is False:
+            return self.c.tris.faces
+        return faces_drawn(self.c.tris.vertices, self.c.tris.faces, self.wl.eye)
+
     def cube(self, face, msaa) -> Frame:
         key = (face, msaa)
         if key not in self.cubes:
             cb = CubeFaceBaseline(self.ctx, face, msaa, self.wl.dirs.astype(np.float32), self.wl.valid)
-            cb.set_scene(self.c.tris.vertices, self.c.tris.faces, self.c.tris.colors, self.wl.eye, self.c.sprites)
+            cb.set_scene(self.c.tris.vertices, self._faces(), self.c.tris.colors, self.wl.eye, self.c.sprites)
             self.cubes[key] = cb
         cb = self.cubes[key]
         cb.render()
@@ -114,7 +122,7 @@ class ContentMethods:
     def rectilinear(self) -> Frame:
         if self.rect is None:
             self.rect = RectilinearView(self.ctx, self.size, 90.0)
-            self.rect.set_scene(self.c.tris.vertices, self.c.tris.faces, self.c.tris.colors, self.wl.eye, self.c.sprites)
+            self.rect.set_scene(self.c.tris.vertices, self._faces(), self.c.tris.colors, self.wl.eye, self.c.sprites)
         return self.rect.render()
 
     def release(self):
@@ -235,8 +243,9 @@ def content_classes(ctx, cfg, *, size=None, sizes: dict | None = None, classes=C
     w, h = size
     intro = (f"ms/frame (with readback to numpy) at {w}x{h}, every method of a class in the same round robin "
              f"({rounds} rounds after {cfg.warmup} warm-up run each; a slow phase of the shared machine hits them "
-             "alike). Sphere rasterizer: depth mode, back faces culled only for the closed meshes (the other "
-             "classes are two-sided); a triangle's edge ramps combined by the corner model (their pairwise "
+             "alike). Sphere rasterizer: depth mode, its default culling (cull_back 'auto': the back faces of "
+             "closed parts the eye is outside of, here the closed class's; the other classes have none and are "
+             "drawn two-sided), and the cube faces and the rectilinear view draw the same faces; a triangle's edge ramps combined by the corner model (their pairwise "
              "overlaps, toolkit/raster/fragments.py) except in the rows marked 'corners min (1b)'. Cube faces: six 90° GL views resampled bilinearly through the map; lines are "
              "camera-facing ribbons of their width at the map's local pixel angle, particles exact sphere sprites "
              "(geometry shader + ray-sphere fragment test); unlit. The demo is drawn unlit and untextured by every "

@@ -185,21 +185,24 @@ class Methods:
         self.samples = {}
 
     def sphere(self, step, hsr, tile, ss=1) -> Frame:
-        # every benchmark object is a closed mesh: back faces are culled (as the cube baseline's depth
-        # test and the ray caster effectively do)
+        # every benchmark object is a closed mesh: back faces are culled (cull_back "auto", the default,
+        # culls them all here), and the cube baseline draws the same front faces (faces_drawn)
         if (tile, ss) not in self.rasterizers:
             from toolkit.raster import Rasterizer
 
             sub = self.wl.subpixel_map(ss) if ss > 1 else None
             self.rasterizers[tile, ss] = Rasterizer(self.ctx, self.wl.dirs, self.wl.valid, tile=tile, supersample=ss,
                                                     subpixel_map=sub)
-        return frame_of(self.rasterizers[tile, ss].render(self.scene, self.wl.eye, step=step, hsr=hsr, cull_back=True))
+        return frame_of(self.rasterizers[tile, ss].render(self.scene, self.wl.eye, step=step, hsr=hsr))
 
     def cube(self, face, msaa) -> Frame:
         key = (face, msaa)
         if key not in self.cubes:
             cb = CubeFaceBaseline(self.ctx, face, msaa, self.wl.dirs.astype(np.float32), self.wl.valid)
-            cb.set_scene(self.sc.vertices, self.sc.faces, self.sc.colors, self.wl.eye)
+            from toolkit.bench.baselines import faces_drawn
+
+            cb.set_scene(self.sc.vertices, faces_drawn(self.sc.vertices, self.sc.faces, self.wl.eye), self.sc.colors,
+                         self.wl.eye)
             self.cubes[key] = cb
         cb = self.cubes[key]
         cb.render()

@@ -36,8 +36,9 @@ DEMO_EYE = np.array([0.0, 0.0, 1.2])  # the demo scene's viewer
 @dataclasses.dataclass
 class Content:
     """One content class. ``scene``: the rasterizer's; ``tris``: plain triangles for the GL baselines and
-    the ray-cast ground truth; ``sprites``: ``(centers, radii, colors)`` or None; ``cull_back``: whether
-    back faces are culled (closed meshes only); ``gt``: ``"raycast"`` (Embree, triangles only) or
+    the ray-cast ground truth; ``sprites``: ``(centers, radii, colors)`` or None; ``cull_back``: the
+    sphere rasterizer's culling, the default "auto" for every class (the closed meshes' back faces; the
+    baselines draw the same faces, :func:`toolkit.bench.baselines.faces_drawn`); ``gt``: ``"raycast"`` (Embree, triangles only) or
     ``"sphere"`` (the sphere rasterizer's own exact hard tests at sub-pixel samples: the only definition
     of pixel-wide lines)."""
 
@@ -45,7 +46,7 @@ class Content:
     scene: object
     tris: ArrayScene
     sprites: tuple | None
-    cull_back: bool
+    cull_back: object
     gt: str
     #: the demo with its own materials (textures, bump maps, Phong and Gouraud lighting); ``scene`` is then
     #: the same geometry unlit (base colour x vertex colours), the picture the unlit baselines draw
@@ -222,7 +223,7 @@ def make_content(cid: str, eye, dirs, valid, *, sizes: dict | None = None) -> Co
                "soup": lambda: soup_arrays(n_triangles, eye),
                "large": lambda: large_arrays(eye)}[cid]()
         scene = Scene(meshes=[Mesh(arr.vertices, arr.faces, colors=arr.colors)], materials=[Material(shading="unlit")])
-        return Content(cid, scene, arr, None, cull_back=cid == "closed", gt="raycast")
+        return Content(cid, scene, arr, None, cull_back="auto", gt="raycast")
     look = pixel_angle_lookup(dirs, valid)
     full = None
     if cid == "demo":
@@ -239,7 +240,7 @@ def make_content(cid: str, eye, dirs, valid, *, sizes: dict | None = None) -> Co
     tris, sprites = _scene_arrays(scene, eye, look)
     # the demo: its triangles ray cast (lines as ribbons; the dome and the ground cover every direction, so
     # its 12 particles and 67 lines make few edges); lines and particles: the sphere's own hard tests
-    return Content(cid, scene, tris, sprites, cull_back=False, gt="raycast" if cid == "demo" else "sphere",
+    return Content(cid, scene, tris, sprites, cull_back="auto", gt="raycast" if cid == "demo" else "sphere",
                    scene_materials=full)
 
 
