@@ -146,6 +146,50 @@ def test_gpu_static_buffers_follow_the_meshes(gl_ctx, rng):
     assert np.all(c.depth[inside] < 0.55 * b.depth[inside])
 
 
+def test_gpu_static_buffers_follow_new_arrays_of_the_same_geometry(gl_ctx):
+    """Another scene of the same geometry with new colour arrays (the live runtime switching content):
+    its colours, not the last scene's (the uploaded rows were kept while the old arrays were unchanged)."""
+    V, F = rh.icosphere(2, radius=4.0)
+    d, v = rh.MapMaker(rh.fisheye_dirs, (48, 36), fov_deg=180.0).map()
+    mat = [Material(shading="unlit")]
+    with Rasterizer(gl_ctx, d, v, tile=8) as r:
+        for c in ([1.0, 0.0, 0.0], [0.0, 1.0, 0.0]):
+            g = r.render(Scene(meshes=[Mesh(V.copy(), F.copy(), colors=np.tile(c, (len(V), 1)))], materials=mat),
+                         np.zeros(3), "gpstep", "depth")
+            inside = v & (g.coverage == 1)
+            assert inside.sum() > 0.5 * v.sum()
+            assert np.abs(g.color[inside] - c).max() <= 1e-6
+
+
+def test_moved_copies_keep_the_source_topology_and_follow_the_motion(gl_ctx):
+    """Scene.at's moved copies share their source's edge topology (computed once, not per frame) and cull
+    as the moved vertices say; a Phong mesh lit by its face normals (rows made from world positions)
+    follows its rotation in the GPU setup, frame after frame, as the float64 reference does."""
+    from toolkit.raster import Light, rasterize_reference
+    from toolkit.raster.topology import auto_cull, mesh_auto_cull, mesh_topology
+
+    V, F = rh.icosphere(1, radius=0.8, center=(0.0, 0.0, 0.0))
+    kf = [{"t": 0.0, "translate": [2.5, 0.0, 0.0]},
+          {"t": 1.0, "translate": [0.0, 2.5, 0.5], "rotate_deg": [40.0, 0.0, 90.0], "scale": 1.5}]
+    sc = Scene(meshes=[Mesh(V, F, keyframes=kf)], materials=[Material(shading="phong", color=(0.8, 0.6, 0.4))],
+               lights=[Light(kind="point", position=(0.0, 0.0, 3.0))])
+    d, v = rh.MapMaker(rh.equirect_dirs, (64, 32)).map()
+    topo = mesh_topology(sc.meshes[0])
+    with Rasterizer(gl_ctx, d, v, tile=8) as r:
+        for t in (0.0, 0.4, 1.0):
+            m = sc.at(t).meshes[0]
+            assert m.rigid is not None and mesh_topology(m) is topo
+            for eye in (np.zeros(3), m.vertices.mean(axis=0)):  # outside it, inside it
+                want = auto_cull(m.faces, m.vertices, eye)
+                got = mesh_auto_cull(m, eye)
+                assert (got is want) if isinstance(want, bool) else np.array_equal(got, want)
+            g = r.render(sc.at(t), np.zeros(3), "gpstep", "depth")
+            ref = rasterize_reference(sc.at(t), d, v, np.zeros(3), step="gpstep")
+            both = (g.coverage > 0.99) & (ref.coverage > 0.99)
+            assert both.sum() > 20
+            np.testing.assert_allclose(g.color[both], ref.color[both], atol=2e-3)
+
+
 @pytest.mark.parametrize("step", ["bstep", "pstep", "gpstep"])
 def test_buffer_texture_reads_give_the_same_frames(gl_ctx, step):
     """Binning and raster passes reading through buffer textures (toolkit/gl/buffer_texture.py) or

@@ -24,8 +24,8 @@ import numpy as np
 
 from toolkit.gl import buffer_texture, load_shader
 from toolkit.gl.shaders import context_programs
-from toolkit.raster.primitives import FLAG_BUMP, FLAG_NORMAL, FLAG_TEXTURE, _tangents, _topology
-from toolkit.raster.topology import auto_cull
+from toolkit.raster.primitives import FLAG_BUMP, FLAG_NORMAL, FLAG_TEXTURE, _tangents
+from toolkit.raster.topology import mesh_auto_cull, mesh_topology
 
 GPU_SHADINGS = ("unlit", "phong")  # flat and gouraud are lit per face / per vertex on the CPU
 ATTR_ROWS = 8  # record rows 8-15
@@ -80,7 +80,7 @@ class _Static:
 
     token: tuple
     codes: list  # the adjacency arrays the token names by id: held, so that no new array takes their id
-    checks: list  # (array, copy) pairs compared each frame
+    checks: list  # (k, attribute name, copy): the k-th mesh's array now must equal the copy (each frame)
     n_faces: int
     n_verts: int
     vert_off: list
@@ -123,39 +123,51 @@ class GpuTriangleSetup:
         for i in idx:
             m = scene.meshes[i]
             mat = scene.materials[m.material]
-            code = _topology(m.faces, m.vertices)[2]  # identity changes with the faces' or vertices' content
+            code = mesh_topology(m)[2]  # identity changes with the faces' or the (source) vertices' content
             parts.append((id(code), m.material, tuple(mat.color), mat.shading, mat.texture is not None,
                           mat.bump is not None, m.colors is None, m.normals is None, m.uvs is None))
         return tuple(parts)
 
-    def _still_valid(self, token) -> bool:
+    def _still_valid(self, token, scene, idx) -> bool:
+        """The uploaded buffers hold this frame's meshes: the same topology (the token) and attribute
+        arrays equal to the copies taken at upload, compared by content whether the arrays are the same
+        objects changed in place or new ones (another scene of the same geometry, a moved copy)."""
         s = self._static
-        return s is not None and s.token == token and all(
-            a.shape == c.shape and np.array_equal(a, c) for a, c in s.checks)
+        if s is None or s.token != token:
+            return False
+        for k, name, c in s.checks:
+            a = getattr(scene.meshes[idx[k]], name)
+            if a is None or a.shape != c.shape or not np.array_equal(a, c):
+                return False
+        return True
 
     def _prepare(self, scene, idx) -> _Static:
         token = self._token(scene, idx)
-        if self._still_valid(token):
+        if self._still_valid(token, scene, idx):
             return self._static
         if self._static is not None:
             self._static.release()
         faces, codes, attrs, metas, checks, vert_off, face_off = [], [], [], [], [], [], []
         f0 = v0 = 0
         flags_all = 0
-        for i in idx:
+        for k, i in enumerate(idx):
             m = scene.meshes[i]
             mat = scene.materials[m.material]
             f = np.asarray(m.faces, dtype=np.int64)
-            code = _topology(m.faces, m.vertices)[2].reshape(-1)
+            code = mesh_topology(m)[2].reshape(-1)
             faces.append(f + v0)
             codes.append(np.where(code >= 0, code + 2 * f0, -2))
             attrs.append(attribute_rows(m, mat))
             flags, _, face_normal = mesh_flags(m, mat)
             flags_all |= flags
             metas.append(np.full(len(f), m.material | (flags << 16) | (int(face_normal) << 24), np.int64))
-            for a in (m.colors, m.normals, m.uvs):
+            world_rows = bool(flags & FLAG_NORMAL) and (face_normal or bool(flags & FLAG_BUMP))
+            for name in ("colors", "normals", "uvs") + (("vertices",) if world_rows else ()):
+                # the rows made from world positions (face normals, bump tangents): a moved copy keeps
+                # its source's topology (the token), so its vertices are compared too
+                a = getattr(m, name)
                 if a is not None:
-                    checks.append((a, np.array(a, copy=True)))
+                    checks.append((k, name, np.array(a, copy=True)))
             vert_off.append(v0)
             face_off.append(f0)
             f0 += len(f)
@@ -171,7 +183,7 @@ class GpuTriangleSetup:
                 "key": ctx.buffer(reserve=max(8 * f0, 16)),
                 "capsin": ctx.buffer(reserve=max(4 * f0, 16)),
                 "kept": ctx.buffer(reserve=4 * (f0 + 1))}  # count, then the faces kept by the winding pass
-        held = [_topology(scene.meshes[i].faces, scene.meshes[i].vertices)[2] for i in idx]
+        held = [mesh_topology(scene.meshes[i])[2] for i in idx]
         self._static = _Static(token, held, checks, f0, v0, vert_off, flags_all, bufs, meta, face_off)
         self._rel = np.empty((v0, 3))
         return self._static
@@ -183,7 +195,7 @@ class GpuTriangleSetup:
         :func:`toolkit.raster.topology.auto_cull` per mesh). The meta buffer is written again only when
         the mask changes (the eye crossed into or out of a part)."""
         if isinstance(cull_back, str):
-            per = [auto_cull(scene.meshes[i].faces, scene.meshes[i].vertices, eye) for i in idx]
+            per = [mesh_auto_cull(scene.meshes[i], eye) for i in idx]
             if all(c is True for c in per):
                 cull_back, mask = True, False
             elif all(c is False for c in per):

@@ -50,6 +50,8 @@ from toolkit.raster.topology import (  # noqa: F401  (re-exported: imported from
     _topology,
     auto_cull,
     check_cull,
+    mesh_auto_cull,
+    mesh_topology,
     edge_flags,
     edge_topology,
     internal_edges,
@@ -410,14 +412,14 @@ def build_primitives(scene, eye, *, cull_back="auto", by_kind: bool = False,
         f = mesh.faces
         # sorted front to back by centroid distance, ties in the mesh's face order, after culling; the
         # vertices are moved to the eye's frame in float64 first (V - eye), before any float32
-        cull = auto_cull(f, mesh.vertices, eye) if isinstance(cull_back, str) else cull_back
+        cull = mesh_auto_cull(mesh, eye) if isinstance(cull_back, str) else cull_back
         fields, kept_idx, fk, flipped = _setup_mesh(mesh.vertices, f, eye=eye, cull_back=cull, sort=True)
         P = len(kept_idx)
         if P == 0:
             continue
         flipped_k = flipped[kept_idx]
         row = _empty(P, kind=np.full(P, TRI, np.int64), material=np.full(P, mesh.material, np.int64),
-                     soft=_soft_bits(_topology(mesh.faces, mesh.vertices)[2], kept_idx, flipped_k, len(f)), **fields)
+                     soft=_soft_bits(mesh_topology(mesh)[2], kept_idx, flipped_k, len(f)), **fields)
         base = np.asarray(mat.color, dtype=np.float64)
         if mesh.colors is not None:
             col = _take_rows(mesh.colors, fk)

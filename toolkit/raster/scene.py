@@ -82,6 +82,11 @@ class Mesh:
     material: int = 0
     velocity: tuple = (0.0, 0.0, 0.0)
     keyframes: list | None = None
+    #: set by :meth:`Scene.at` on a moved copy: ``(source mesh, Pose)`` with ``vertices = pose.apply(source
+    #: vertices)`` and the source's faces: what does not change under a rigid motion with a positive
+    #: uniform scale (the edge topology, the closed parts) is taken from the source, computed once
+    #: (:func:`toolkit.raster.topology.mesh_topology`). Derived: not part of :func:`scene_hash`.
+    rigid: tuple | None = dataclasses.field(default=None, repr=False, compare=False, metadata={"derived": True})
 
     def offset_at(self, t_s: float) -> np.ndarray:
         """Translation part ``(3,)`` of the motion at ``t_s``: ``velocity * t`` plus the interpolated
@@ -190,7 +195,9 @@ class Scene:
             if pose.is_identity():
                 return m
             normals = None if m.normals is None else pose.rotate(m.normals)
-            return dataclasses.replace(m, vertices=pose.apply(m.vertices), normals=normals)
+            # the source is the unmoved mesh (a copy moved again has no source: its pose is not composed)
+            return dataclasses.replace(m, vertices=pose.apply(m.vertices), normals=normals,
+                                       rigid=(m, pose) if m.rigid is None else None)
 
         def moved_lines(ln):
             pose = object_pose(ln, t_s)
@@ -332,6 +339,8 @@ def scene_hash(scene) -> str:
         elif dataclasses.is_dataclass(x) and not isinstance(x, type):
             h.update(type(x).__name__.encode())
             for f in dataclasses.fields(x):
+                if f.metadata.get("derived"):
+                    continue
                 h.update(f.name.encode())
                 feed(getattr(x, f.name))
         elif isinstance(x, dict):

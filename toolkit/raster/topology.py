@@ -328,3 +328,36 @@ def auto_cull(faces: np.ndarray, vertices: np.ndarray, eye) -> "bool | np.ndarra
     if not ok.any():
         return False
     return ok[p.label]
+
+
+def _source(mesh):
+    """``(faces, vertices, pose)`` to compute what a rigid motion keeps from: the source mesh of a copy
+    moved by :meth:`toolkit.raster.scene.Scene.at` (its pose), else the mesh itself (pose None)."""
+    rigid = getattr(mesh, "rigid", None)
+    if rigid is not None:
+        src, pose = rigid
+        # the moved copy's faces are a view of the source's (Mesh.__post_init__ reshapes them)
+        if (src.faces.shape == mesh.faces.shape and src.vertices.shape == mesh.vertices.shape
+                and np.may_share_memory(src.faces, mesh.faces)):
+            return src.faces, src.vertices, pose
+    return mesh.faces, mesh.vertices, None
+
+
+def mesh_topology(mesh) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`_topology` of a mesh; a moved copy takes its source's (a rigid motion with a positive
+    uniform scale moves bit-identical vertices alike and keeps every face's winding), so an animated
+    mesh is not welded and matched again every frame."""
+    faces, vertices, _ = _source(mesh)
+    return _topology(faces, vertices)
+
+
+def mesh_auto_cull(mesh, eye) -> "bool | np.ndarray":
+    """:func:`auto_cull` of a mesh seen from ``eye (3,)``; a moved copy decides in its source's frame,
+    with the eye moved back (``pivot + R^T (eye - pivot - translate) / scale``): the parts, their
+    orientation and the winding numbers do not change under the motion, so the cached parts serve
+    every frame."""
+    faces, vertices, pose = _source(mesh)
+    if pose is not None:
+        eye = (np.asarray(eye, dtype=np.float64).reshape(3) - pose.pivot - pose.translate) @ pose.rotation
+        eye = eye / pose.scale + pose.pivot
+    return auto_cull(faces, vertices, eye)
