@@ -262,14 +262,18 @@ def closed_parts(faces: np.ndarray, vertices: np.ndarray):
     label = label.astype(np.int64)
     bad = ((mate < 0) | same).reshape(F, 3).any(axis=1)
     closed = np.bincount(label, weights=bad, minlength=C) == 0
-    corners = vertices[faces]  # (F, 3, 3)
+    a, b, c = (vertices[faces[:, k]] for k in range(3))  # (F, 3) corners
     order = np.argsort(label, kind="stable")
     starts = np.searchsorted(label[order], np.arange(C))
-    lo = np.minimum.reduceat(corners.min(axis=1)[order], starts, axis=0)
-    hi = np.maximum.reduceat(corners.max(axis=1)[order], starts, axis=0)
+    lo = np.minimum.reduceat(np.minimum(np.minimum(a, b), c)[order], starts, axis=0)
+    hi = np.maximum.reduceat(np.maximum(np.maximum(a, b), c)[order], starts, axis=0)
     # the signed volume about each part's box centre (a closed part's is the same about any point)
-    rel = corners - (0.5 * (lo + hi))[label][:, None, :]
-    det = np.einsum("ij,ij->i", rel[:, 0], np.cross(rel[:, 1], rel[:, 2]))
+    centre = (0.5 * (lo + hi))[label]
+    a -= centre
+    b -= centre
+    c -= centre
+    det = (a[:, 0] * (b[:, 1] * c[:, 2] - b[:, 2] * c[:, 1]) + a[:, 1] * (b[:, 2] * c[:, 0] - b[:, 0] * c[:, 2])
+           + a[:, 2] * (b[:, 0] * c[:, 1] - b[:, 1] * c[:, 0]))
     vol = np.bincount(label, weights=det, minlength=C)
     size = np.bincount(label, weights=np.abs(det), minlength=C)
     parts = SimpleNamespace(label=label, usable=closed & (np.abs(vol) > 1e-9 * size), outward=vol > 0,
