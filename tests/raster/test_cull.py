@@ -77,6 +77,10 @@ def test_auto_cull_decisions():
     assert isinstance(m, np.ndarray) and m.tolist() == [False] * len(F) + [True] * (len(F2) - len(F))
     with pytest.raises(InputError, match="cull_back 'front'"):
         check_cull("front")
+    for ok in (True, False, "auto", np.True_):
+        check_cull(ok)
+    with pytest.raises(InputError, match="cull_back 1 "):
+        check_cull(1)
 
 
 def _field():

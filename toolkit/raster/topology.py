@@ -230,7 +230,7 @@ _WINDING_TOL = 0.25  # a winding number this close to an integer is that integer
 def check_cull(cull_back) -> None:
     from toolkit.errors import InputError
 
-    if not any(cull_back is m or (isinstance(m, str) and cull_back == m) for m in CULL_MODES):
+    if not (isinstance(cull_back, (bool, np.bool_)) or (isinstance(cull_back, str) and cull_back == "auto")):
         raise InputError(f"cull_back {cull_back!r} (allowed: False, True, 'auto')")
 
 
