@@ -149,3 +149,17 @@ def test_gl_auto_cull_follows_the_eye_like_the_reference(gl_ctx):
                 assert isinstance(mask, np.ndarray) and not mask.all() and mask.any()
             else:
                 assert mask is True
+
+
+def test_auto_culls_nothing_in_the_sum_mode():
+    """The sum mode adds every surface, hidden ones too: "auto" (which rests on occlusion) draws it
+    two-sided there, so a closed sphere seen from outside sums both of its sides."""
+    V, F = _ico(2, 0.6, (2.0, 0.0, 0.0))
+    sc = Scene(meshes=[Mesh(V, F)])
+    d, v = rh.MapMaker(rh.fisheye_dirs, (32, 24), fov_deg=180.0).map()
+    eye = np.zeros(3)
+    auto, two, back = (rasterize_reference(sc, d, v, eye, step="bstep", hsr="sum", cull_back=c)
+                       for c in ("auto", False, True))
+    np.testing.assert_array_equal(auto.coverage, two.coverage)
+    inside = back.coverage >= 1.0
+    assert inside.sum() > 20 and np.all(two.coverage[inside] >= 2.0 - 1e-9)  # front and back both summed

@@ -69,7 +69,7 @@ from toolkit.raster.dispatch import (  # noqa: F401  (re-exported: imported from
 from toolkit.raster.fragments import DEFAULT_CORNER_MODEL
 from toolkit.raster.gpu_setup import GpuTriangleSetup, gpu_meshes
 from toolkit.raster.primitives import FLAG_BUMP, FLAG_NORMAL, FLAG_TEXTURE, LINE, PARTICLE, TRI, build_primitives
-from toolkit.raster.topology import check_cull
+from toolkit.raster.topology import check_cull, resolve_cull
 from toolkit.raster.reference import check_options
 from toolkit.raster import steps as _steps
 from toolkit.raster.steps import DEFAULT_TILE
@@ -494,10 +494,12 @@ class Rasterizer:
         (the per-pixel lighting pass alone, 0 without Phong materials) and ``readback``. ``readback=False`` leaves the arrays empty (for timing the GPU work).
         ``corners``: how a triangle's edge ramps combine (:data:`toolkit.raster.fragments.CORNER_MODELS`).
         ``cull_back``: False (two-sided), True (every back face culled) or "auto" (the default: the back
-        faces of the closed parts the eye cannot see into, :func:`toolkit.raster.topology.auto_cull`).
+        faces of the closed parts the eye cannot see into, :func:`toolkit.raster.topology.auto_cull`; in
+        the depth and front-to-back modes only: the sum mode adds hidden surfaces too).
         """
         check_options(step, hsr, ramp, corners)
         check_cull(cull_back)
+        cull_back = resolve_cull(cull_back, hsr)
         if setup not in SETUP_MODES:
             raise InputError(f"setup {setup!r} (allowed: {', '.join(SETUP_MODES)})")
         if setup == "gpu" and hsr != "depth":

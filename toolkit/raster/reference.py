@@ -84,7 +84,8 @@ def rasterize_reference(scene, dirs, valid, eye, *, step: str = "pstep", hsr: st
         0.03 on the edges of a 90 degree rectilinear map (0.018 with ``"grad"``).
     cull_back : {False, True, "auto"}
         Two-sided, every back face culled, or (default) the back faces of the closed parts that the
-        eye cannot see (:func:`toolkit.raster.topology.auto_cull`: the picture does not change).
+        eye cannot see (:func:`toolkit.raster.topology.auto_cull`: the surface seen does not change);
+        "auto" culls nothing in the sum mode, which adds hidden surfaces too.
 
     Returns
     -------
@@ -92,6 +93,10 @@ def rasterize_reference(scene, dirs, valid, eye, *, step: str = "pstep", hsr: st
         float64 arrays; ``depth`` is the distance ``r`` in metres (0 where nothing is covered).
     """
     check_options(step, hsr, ramp, corners)
+    from toolkit.raster.topology import check_cull, resolve_cull
+
+    check_cull(cull_back)
+    cull_back = resolve_cull(cull_back, hsr)
     dirs = np.asarray(dirs, dtype=np.float64)
     valid = np.asarray(valid, dtype=bool)
     H, W = valid.shape

@@ -234,6 +234,15 @@ def check_cull(cull_back) -> None:
         raise InputError(f"cull_back {cull_back!r} (allowed: False, True, 'auto')")
 
 
+def resolve_cull(cull_back, hsr: str):
+    """``cull_back`` for a frame in the hidden-surface mode ``hsr``: "auto" rests on occlusion (a back
+    face it culls lies behind a front face), so in the "sum" mode, which adds every surface, it culls
+    nothing."""
+    if isinstance(cull_back, str) and hsr == "sum":
+        return False
+    return cull_back
+
+
 def closed_parts(faces: np.ndarray, vertices: np.ndarray):
     """The connected parts of a mesh (faces joined by the mates of :func:`edge_topology`), computed once
     per mesh content and cached with its topology.
