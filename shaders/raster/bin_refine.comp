@@ -70,6 +70,15 @@ void main() {
     int pi = int(gl_GlobalInvocationID.x);
     if (pi >= n_parent) return;
     int px = pi % parent_x, py = pi / parent_x;
+    ivec2 pr = parent[pi];
+    if (pr.y == 0) {  // an empty parent: empty children, without loading their cones and corners (SSBO
+        // gathers, lane by lane on llvmpipe: most of a sparse frame's finest level)
+        for (int c = 0; c < NC; ++c) {
+            int tx = px * FACTOR + c % FACTOR, ty = py * FACTOR + c / FACTOR;
+            if (tx < child_x && ty * child_x + tx < n_child) child[ty * child_x + tx].y = 0;
+        }
+        return;
+    }
     vec4 t0[NC], t1[NC];
     int off[NC], cnt[NC], cf[NC];
 #if EDGE_TEST && HARD_EDGES
@@ -101,7 +110,6 @@ void main() {
         for (int e = 0; e < 4; ++e) kpl[c * 4 + e] = in_grid ? corners[8 * cf[c] + 4 + e] : vec4(0.0, 0.0, 0.0, -2.0);
 #endif
     }
-    ivec2 pr = parent[pi];
     for (int k = pr.x; k < pr.x + pr.y; ++k) {
         int p = PLIST(k);
         vec4 pb = PBIN(p);
