@@ -26,13 +26,24 @@ layout(std430, binding = 13) buffer ChildRec { ivec2 child[]; };            // (
 layout(binding = 5) uniform samplerBuffer t_prim;
 layout(binding = 6) uniform samplerBuffer t_pbin;
 layout(binding = 7) uniform isamplerBuffer t_plist;
+// the children's cones and corners and the parent records: the per-invocation prologue (before, SSBO
+// gathers: most of a sparse frame's finest level)
+layout(binding = 13) uniform samplerBuffer t_cones;
+layout(binding = 14) uniform samplerBuffer t_corners;
+layout(binding = 15) uniform isamplerBuffer t_parent;
 #define PLIST(k) texelFetch(t_plist, k).x
 #define PBIN(p) texelFetch(t_pbin, p)
 #define PRIM(i) texelFetch(t_prim, i)
+#define CONE_AT(i) texelFetch(t_cones, i)
+#define CORNER_AT(i) texelFetch(t_corners, i)
+#define PARENT_AT(i) texelFetch(t_parent, i).xy
 #else
 #define PLIST(k) plist[k]
 #define PBIN(p) pbin[p]
 #define PRIM(i) prim[i]
+#define CONE_AT(i) cones[i]
+#define CORNER_AT(i) corners[i]
+#define PARENT_AT(i) parent[i]
 #endif
 uniform int n_child;
 uniform int n_parent;
@@ -70,7 +81,7 @@ void main() {
     int pi = int(gl_GlobalInvocationID.x);
     if (pi >= n_parent) return;
     int px = pi % parent_x, py = pi / parent_x;
-    ivec2 pr = parent[pi];
+    ivec2 pr = PARENT_AT(pi);
     if (pr.y == 0) {  // an empty parent: empty children, without loading their cones and corners (SSBO
         // gathers, lane by lane on llvmpipe: most of a sparse frame's finest level)
         for (int c = 0; c < NC; ++c) {
@@ -93,21 +104,21 @@ void main() {
         int tx = px * FACTOR + c % FACTOR, ty = py * FACTOR + c / FACTOR;
         bool in_grid = tx < child_x && ty * child_x + tx < n_child;
         cf[c] = in_grid ? ty * child_x + tx : -1;
-        t0[c] = in_grid ? cones[2 * cf[c]] : vec4(0.0, 0.0, 0.0, -1.0);  // g < 0: keeps nothing
-        t1[c] = in_grid ? cones[2 * cf[c] + 1] : vec4(0.0);
+        t0[c] = in_grid ? CONE_AT(2 * cf[c]) : vec4(0.0, 0.0, 0.0, -1.0);  // g < 0: keeps nothing
+        t1[c] = in_grid ? CONE_AT(2 * cf[c] + 1) : vec4(0.0);
         off[c] = in_grid ? child[cf[c]].x : 0;
         cnt[c] = 0;
 #if EDGE_TEST && HARD_EDGES
         lim_hard[c] = vs_hard_edge_limit(t0[c], t1[c], margin_px);
 #endif
 #if EDGE_TEST && HARD_EDGES && CORNERS
-        vec4 a = in_grid ? corners[8 * cf[c]] : vec4(0.0, 0.0, 0.0, 8.0);
+        vec4 a = in_grid ? CORNER_AT(8 * cf[c]) : vec4(0.0, 0.0, 0.0, 8.0);
         k00[c] = a.xyz;
         keps[c] = -1e-6 - a.w;
-        k10[c] = in_grid ? corners[8 * cf[c] + 1].xyz : vec3(0.0);
-        k01[c] = in_grid ? corners[8 * cf[c] + 2].xyz : vec3(0.0);
-        k11[c] = in_grid ? corners[8 * cf[c] + 3].xyz : vec3(0.0);
-        for (int e = 0; e < 4; ++e) kpl[c * 4 + e] = in_grid ? corners[8 * cf[c] + 4 + e] : vec4(0.0, 0.0, 0.0, -2.0);
+        k10[c] = in_grid ? CORNER_AT(8 * cf[c] + 1).xyz : vec3(0.0);
+        k01[c] = in_grid ? CORNER_AT(8 * cf[c] + 2).xyz : vec3(0.0);
+        k11[c] = in_grid ? CORNER_AT(8 * cf[c] + 3).xyz : vec3(0.0);
+        for (int e = 0; e < 4; ++e) kpl[c * 4 + e] = in_grid ? CORNER_AT(8 * cf[c] + 4 + e) : vec4(0.0, 0.0, 0.0, -2.0);
 #endif
     }
     for (int k = pr.x; k < pr.x + pr.y; ++k) {

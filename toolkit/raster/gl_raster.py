@@ -220,7 +220,8 @@ class Rasterizer:
                        (("prim", "rgba32f"), ("pbin", "rgba32f"), ("plist", "r32i"), ("flist", "r32i"),
                         ("map", "rgba32f"), ("deriv", "rgba32f"), ("pixg", "rgba32f"), ("pass", "rgba32i"),
                         ("fine", "rg32i"), ("state", "rgba32ui"), ("tex", "r32f"), ("mat", "rgba32f"),
-                        ("light", "rgba32f"), ("out", "rgba32f"), ("nrm", "rgba32f"))} if buffer_textures else None)
+                        ("light", "rgba32f"), ("out", "rgba32f"), ("nrm", "rgba32f"), ("cones", "rgba32f"),
+                        ("corners", "rgba32f"), ("prec", "rg32i"))} if buffer_textures else None)
         self._prep = self._program("raster/map_prep.comp", {"DELTA_KIND": 0 if delta_kind == "eq3a" else 1})
         # tile cones: one invocation per tile up to 128 px (2 x 16384 loop iterations), a workgroup per tile
         # above (llvmpipe's 65535-iteration limit and its costly barriers on many small workgroups)
@@ -590,7 +591,8 @@ class Rasterizer:
         # the lists of a huge scene may not): else this frame reads the SSBOs
         fit = lambda b, f: buffer_texture.fits(ctx, b, f)  # noqa: E731
         bin_tex = (self._btex is not None and fit(prim_buf, "rgba32f") and fit(pbin_buf, "rgba32f")
-                   and all(fit(b, "r32i") for b in list_bufs))
+                   and all(fit(b, "r32i") for b in list_bufs) and fit(self.corner_buf, "rgba32f")
+                   and all(fit(lv[("buf", cone_key)], "rgba32f") for lv in levels))
         if bin_tex:  # units as in bin_refine.comp
             self._btex["prim"].bind(prim_buf, 5)
             self._btex["pbin"].bind(pbin_buf, 6)
@@ -610,8 +612,11 @@ class Rasterizer:
             _set(binp, "margin_px", float(self.last_margin_px))
             child[("buf", cone_key)].bind_to_storage_buffer(3)
             list_bufs[k - 1].bind_to_storage_buffer(5)
-            if bin_tex:
+            if bin_tex:  # units as in bin_refine.comp
                 self._btex["plist"].bind(list_bufs[k - 1], 7)
+                self._btex["cones"].bind(child[("buf", cone_key)], 13)
+                self._btex["corners"].bind(self.corner_buf, 14)
+                self._btex["prec"].bind(rec_bufs[k - 1], 15)
             rec_bufs[k - 1].bind_to_storage_buffer(6)
             list_bufs[k].bind_to_storage_buffer(12)
             rec_bufs[k].bind_to_storage_buffer(13)
