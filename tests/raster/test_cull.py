@@ -163,3 +163,27 @@ def test_auto_culls_nothing_in_the_sum_mode():
     np.testing.assert_array_equal(auto.coverage, two.coverage)
     inside = back.coverage >= 1.0
     assert inside.sum() > 20 and np.all(two.coverage[inside] >= 2.0 - 1e-9)  # front and back both summed
+
+
+def test_a_room_sums_its_solid_angles_once_while_the_eye_moves_inside(monkeypatch):
+    """The eye inside a room mesh (normals in; its box holds the eye): the winding number is summed again
+    only when the eye leaves the ball its last sum holds in (no face nearer), not every frame; the
+    decisions stay those of a fresh sum, also after the eye walks out through a wall and back."""
+    from toolkit.raster import topology
+
+    V, F = _ico(3, 3.0, (0.0, 0.0, 1.5))
+    room = F[:, ::-1]
+    calls = []
+    real = topology.winding_numbers
+    monkeypatch.setattr(topology, "winding_numbers", lambda *a: calls.append(1) or real(*a))
+    path = [np.array([0.01 * k, 0.0, 1.5]) for k in range(20)]  # 20 cm inside a 3 m room
+    assert all(auto_cull(room, V, e) is True for e in path)
+    assert len(calls) == 1
+    out, back = np.array([4.0, 0.0, 1.5]), np.array([0.5, 0.0, 1.5])
+    assert auto_cull(room, V, out) is False  # outside its box: no sum needed
+    assert auto_cull(room, V, np.array([2.9, 0.0, 1.5])) is True  # near the wall: summed again
+    wall = np.array([2.97, 0.5, 2.0])  # just outside the curved wall, inside its box
+    inside = bool(real(room, V, wall, np.zeros(len(room), np.int64), 1)[0] < -0.75)
+    assert not inside and auto_cull(room, V, wall) is False
+    assert auto_cull(room, V, back) is True
+    assert 2 <= len(calls) <= 4

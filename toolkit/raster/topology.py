@@ -247,7 +247,9 @@ def closed_parts(faces: np.ndarray, vertices: np.ndarray):
     """The connected parts of a mesh (faces joined by the mates of :func:`edge_topology`), computed once
     per mesh content and cached with its topology.
 
-    Returns a namespace: ``label (F,) int64`` the part of each face; per part ``usable (C,) bool``
+    Returns a namespace: ``label (F,) int64`` the part of each face; ``winding``: the last winding
+    numbers :func:`auto_cull` computed (part -> (eye, winding number, radius it holds within)); per
+    part ``usable (C,) bool``
     (closed: every edge of it has a mate running the other way, so it is a consistently oriented
     closed surface, and of a volume not negligible against its faces'), ``outward (C,) bool`` (its
     signed volume, ``sum det[A, B, C] / 6`` in the stored winding, is positive: the normals
@@ -286,7 +288,7 @@ def closed_parts(faces: np.ndarray, vertices: np.ndarray):
     vol = np.bincount(label, weights=det, minlength=C)
     size = np.bincount(label, weights=np.abs(det), minlength=C)
     parts = SimpleNamespace(label=label, usable=closed & (np.abs(vol) > 1e-9 * size), outward=vol > 0,
-                            lo=lo, hi=hi, n=C)
+                            lo=lo, hi=hi, n=C, winding={})
     if len(_PARTS_CACHE) >= _TOPOLOGY_CACHE_SIZE:
         _PARTS_CACHE.pop(next(iter(_PARTS_CACHE)))
     _PARTS_CACHE[id(mate)] = (mate, parts)
@@ -332,8 +334,7 @@ def auto_cull(faces: np.ndarray, vertices: np.ndarray, eye) -> "bool | np.ndarra
     ok = p.usable & p.outward & ~in_box  # an object the eye is outside of
     check = p.usable & in_box
     if check.any():
-        sel = check[p.label]
-        w = winding_numbers(np.asarray(faces)[sel], vertices, eye, p.label[sel], p.n)
+        w = _part_windings(p, faces, vertices, eye, np.flatnonzero(check))
         at_low = np.where(p.outward, np.abs(w) < _WINDING_TOL, np.abs(w + 1.0) < _WINDING_TOL)
         ok |= check & at_low
     if ok.all():
@@ -341,6 +342,37 @@ def auto_cull(faces: np.ndarray, vertices: np.ndarray, eye) -> "bool | np.ndarra
     if not ok.any():
         return False
     return ok[p.label]
+
+
+def _part_windings(p, faces, vertices, eye, parts: np.ndarray) -> np.ndarray:
+    """The winding numbers ``(C,)`` about ``eye`` of the parts ``parts`` of :func:`closed_parts` ``p``
+    (others 0), each summed again only when the eye has left the ball in which the last sum holds: the
+    number changes only where the eye crosses the surface, and no face comes nearer than its bounding
+    ball (about its centroid), so the ball of radius ``min over the faces (|eye - centroid| - radius)``
+    is free of the surface. A tracked viewer inside a room mesh sums its faces once, not every frame."""
+    w = np.zeros(p.n)
+    need = []
+    for k in parts.tolist():
+        hit = p.winding.get(k)
+        if hit is not None and float(np.linalg.norm(eye - hit[0])) < hit[2]:
+            w[k] = hit[1]
+        else:
+            need.append(k)
+    if need:
+        sel = np.isin(p.label, need)
+        f = np.asarray(faces)[sel]
+        lab = p.label[sel]
+        w_new = winding_numbers(f, vertices, eye, lab, p.n)
+        corners = np.asarray(vertices, dtype=np.float64)[f]
+        centroid = corners.mean(axis=1)
+        radius = np.sqrt(((corners - centroid[:, None]) ** 2).sum(axis=2)).max(axis=1)
+        clear = np.sqrt(((centroid - eye) ** 2).sum(axis=1)) - radius
+        free = np.full(p.n, np.inf)
+        np.minimum.at(free, lab, clear)
+        for k in need:
+            w[k] = w_new[k]
+            p.winding[k] = (eye.copy(), float(w_new[k]), float(free[k]))
+    return w
 
 
 def _source(mesh):
