@@ -187,3 +187,29 @@ def test_a_room_sums_its_solid_angles_once_while_the_eye_moves_inside(monkeypatc
     assert not inside and auto_cull(room, V, wall) is False
     assert auto_cull(room, V, back) is True
     assert 2 <= len(calls) <= 4
+
+
+def test_a_scene_of_many_meshes_keeps_every_mesh_s_topology(monkeypatch):
+    """More meshes than the global caches hold (20 against 8): the second frame welds and matches no
+    mesh again and finds every mesh's parts (they are kept on the meshes); a mesh changed in place is
+    computed again; a pickled mesh leaves them behind."""
+    import pickle
+
+    from toolkit.raster import topology
+
+    meshes = [Mesh(*_ico(1, 0.2, (2.0 + 0.5 * k, 0.0, 0.0))) for k in range(20)]
+    sc = Scene(meshes=meshes)
+    eye = np.zeros(3)
+    build_primitives(sc, eye)
+    calls = {"topology": 0, "parts": 0}
+    real_t, real_p = topology._mesh_topology, topology.closed_parts
+    monkeypatch.setattr(topology, "_mesh_topology", lambda *a: calls.__setitem__("topology", calls["topology"] + 1)
+                        or real_t(*a))
+    monkeypatch.setattr(topology, "closed_parts", lambda *a: calls.__setitem__("parts", calls["parts"] + 1)
+                        or real_p(*a))
+    n = len(build_primitives(sc, eye))
+    assert calls == {"topology": 0, "parts": 0} and n < sum(len(m.faces) for m in meshes)
+    meshes[3].vertices[:] += 0.01  # in place: that mesh only
+    build_primitives(sc, eye)
+    assert calls == {"topology": 1, "parts": 1}
+    assert not any(k.startswith("_vstk_") for k in pickle.loads(pickle.dumps(meshes[0])).__dict__)

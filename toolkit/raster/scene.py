@@ -88,6 +88,11 @@ class Mesh:
     #: (:func:`toolkit.raster.topology.mesh_topology`). Derived: not part of :func:`scene_hash`.
     rigid: tuple | None = dataclasses.field(default=None, repr=False, compare=False, metadata={"derived": True})
 
+    def __getstate__(self):
+        # the topology a frame path attached (toolkit.raster.topology._held) stays behind: a pickled
+        # mesh (a farm worker's scene) computes its own
+        return {k: v for k, v in self.__dict__.items() if not k.startswith("_vstk_")}
+
     def offset_at(self, t_s: float) -> np.ndarray:
         """Translation part ``(3,)`` of the motion at ``t_s``: ``velocity * t`` plus the interpolated
         keyframe translation (the whole motion, rotation and scale included: :meth:`pose_at`)."""

@@ -309,7 +309,7 @@ def winding_numbers(faces: np.ndarray, vertices: np.ndarray, point, label: np.nd
     return np.bincount(label, weights=2.0 * np.arctan2(num, den), minlength=n) / (4.0 * np.pi)
 
 
-def auto_cull(faces: np.ndarray, vertices: np.ndarray, eye) -> "bool | np.ndarray":
+def auto_cull(faces: np.ndarray, vertices: np.ndarray, eye, parts=None) -> "bool | np.ndarray":
     """Which faces of a mesh to cull as back faces, seen from ``eye (3,)``, so that the picture cannot
     change (``cull_back="auto"``): the faces of each usable part (:func:`closed_parts`) where the eye
     lies at the part's lowest winding number: outside a part whose normals point out (an object), inside
@@ -321,11 +321,12 @@ def auto_cull(faces: np.ndarray, vertices: np.ndarray, eye) -> "bool | np.ndarra
     A winding number off an integer (the eye on the surface) culls nothing of that part. Assumes the
     parts do not intersect themselves (winding numbers 0 and +-1 only), as a mesh that bounds a solid.
 
-    Returns True (every face), False (none) or a ``(F,) bool`` mask.
+    Returns True (every face), False (none) or a ``(F,) bool`` mask. ``parts``: the mesh's
+    :func:`closed_parts`, if the caller holds them.
     """
     if len(faces) == 0:
         return False
-    p = closed_parts(faces, vertices)
+    p = closed_parts(faces, vertices) if parts is None else parts
     if not p.usable.any():
         return False
     eye = np.asarray(eye, dtype=np.float64).reshape(3)
@@ -388,12 +389,33 @@ def _source(mesh):
     return mesh.faces, mesh.vertices, None
 
 
+_MESH_CACHE = "_vstk_topology"  # the attribute of a Mesh that holds its topology and parts (see _held)
+
+
+def _held(mesh):
+    """``(faces, vertices, pose, entry)``: the mesh's (or a moved copy's source's) topology entry, a dict
+    with ``"topology"`` (:func:`_topology`) and, once asked for, ``"parts"`` (:func:`closed_parts`). It
+    is kept on the mesh object itself, checked against copies of its faces and vertices (a change in
+    place recomputes it), so that a scene of many meshes keeps every mesh's (the global caches hold
+    the last :data:`_TOPOLOGY_CACHE_SIZE` only, and a scene of more meshes recomputed them every frame)."""
+    faces, vertices, pose = _source(mesh)
+    owner = mesh.rigid[0] if pose is not None else mesh
+    e = owner.__dict__.get(_MESH_CACHE)
+    if (e is not None and e["faces"] is faces and e["vertices"] is vertices
+            and e["f0"].shape == faces.shape and e["v0"].shape == vertices.shape
+            and np.array_equal(e["f0"], faces) and np.array_equal(e["v0"], vertices)):
+        return faces, vertices, pose, e
+    e = {"faces": faces, "vertices": vertices, "f0": np.array(faces, copy=True), "v0": np.array(vertices, copy=True),
+         "topology": _topology(faces, vertices)}
+    owner.__dict__[_MESH_CACHE] = e
+    return faces, vertices, pose, e
+
+
 def mesh_topology(mesh) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """:func:`_topology` of a mesh; a moved copy takes its source's (a rigid motion with a positive
     uniform scale moves bit-identical vertices alike and keeps every face's winding), so an animated
     mesh is not welded and matched again every frame."""
-    faces, vertices, _ = _source(mesh)
-    return _topology(faces, vertices)
+    return _held(mesh)[3]["topology"]
 
 
 def mesh_auto_cull(mesh, eye) -> "bool | np.ndarray":
@@ -401,8 +423,12 @@ def mesh_auto_cull(mesh, eye) -> "bool | np.ndarray":
     with the eye moved back (``pivot + R^T (eye - pivot - translate) / scale``): the parts, their
     orientation and the winding numbers do not change under the motion, so the cached parts serve
     every frame."""
-    faces, vertices, pose = _source(mesh)
+    faces, vertices, pose, e = _held(mesh)
+    if len(faces) == 0:
+        return False
+    if "parts" not in e:
+        e["parts"] = closed_parts(faces, vertices)
     if pose is not None:
         eye = (np.asarray(eye, dtype=np.float64).reshape(3) - pose.pivot - pose.translate) @ pose.rotation
         eye = eye / pose.scale + pose.pivot
-    return auto_cull(faces, vertices, eye)
+    return auto_cull(faces, vertices, eye, parts=e["parts"])
