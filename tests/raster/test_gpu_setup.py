@@ -232,3 +232,34 @@ def test_buffers_past_the_texture_buffer_limit_fall_back_to_ssbos(gl_ctx, monkey
     assert False in fitted and ssbo  # a buffer did not fit: the SSBO programs ran
     for name in ("color", "coverage", "depth", "prim_id"):
         np.testing.assert_array_equal(getattr(want, name), getattr(got, name), err_msg=name)
+
+
+def test_textures_are_uploaded_once_and_follow_new_arrays(gl_ctx, monkeypatch):
+    """A material's texture goes to the GPU once while the material shows the same array (it is stored
+    read-only: a write in place raises), again when a new array is assigned, and a writeable array
+    assigned after the material was made is compared by content (a change in place is seen)."""
+    from toolkit.gl.buffers import BufferPool
+
+    V, F = rh.icosphere(2, radius=4.0)
+    uv = np.stack([np.arctan2(V[:, 1], V[:, 0]) / (2 * np.pi) + 0.5, (V[:, 2] + 4.0) / 8.0], 1)
+    mat = Material(shading="unlit", texture=np.full((8, 8, 3), 0.25))
+    sc = Scene(meshes=[Mesh(V, F, uvs=uv)], materials=[mat])
+    d, v = rh.MapMaker(rh.fisheye_dirs, (48, 36), fov_deg=180.0).map()
+    writes = []
+    put = BufferPool.put
+    monkeypatch.setattr(BufferPool, "put", lambda self, name, data: (writes.append(name), put(self, name, data))[1])
+    with pytest.raises(ValueError, match="read-only"):
+        mat.texture[0, 0, 0] = 1.0
+    with Rasterizer(gl_ctx, d, v, tile=8) as r:
+        def frame():
+            g = r.render(sc, np.zeros(3), "gpstep", "depth")
+            inside = v & (g.coverage == 1)
+            assert inside.sum() > 0.5 * v.sum()
+            return float(np.median(g.color[inside]))
+        assert abs(frame() - 0.25) < 1e-6 and abs(frame() - 0.25) < 1e-6
+        assert writes.count("tex") == 1
+        mat.texture = np.full((8, 8, 3), 0.5)  # a new, writeable array
+        assert abs(frame() - 0.5) < 1e-6 and writes.count("tex") == 2
+        mat.texture[:] = 0.75  # changed in place
+        assert abs(frame() - 0.75) < 1e-6 and writes.count("tex") == 3
+        assert abs(frame() - 0.75) < 1e-6 and writes.count("tex") == 3

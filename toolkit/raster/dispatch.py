@@ -147,28 +147,79 @@ def raster_plan(counts: np.ndarray, chunk: int = 16, live: np.ndarray | None = N
     return plan, len(multi)
 
 
-def pack_materials(materials) -> tuple[np.ndarray, np.ndarray]:
-    """``(M, 5, 4) float32`` material records and the concatenated float32 texture data."""
+def pack_materials(materials, textures=None) -> tuple[np.ndarray, np.ndarray]:
+    """``(M, 5, 4) float32`` material records and the concatenated float32 texture data;
+    ``textures``: :func:`pack_textures` of the same materials, if the caller holds it."""
+    table, data = pack_textures(materials) if textures is None else textures
     recs = np.zeros((max(len(materials), 1), 5, 4), dtype=np.float32)
     ints = recs.view(np.int32)
-    data = [np.zeros(1, np.float32)]
-    off = 1
     for i, m in enumerate(materials):
         recs[i, 0, :3], recs[i, 0, 3] = m.ka, m.shininess
         recs[i, 1, :3], recs[i, 1, 3] = m.kd, REFLECTION_CODES[m.reflection]
         recs[i, 2, :3], recs[i, 2, 3] = m.ks, m.bump_scale
-        for row, tex in ((3, m.texture), (4, m.bump)):
+        for row in (3, 4):
+            if table[i][row - 3] is not None:
+                ints[i, row] = table[i][row - 3]
+    return recs, data
+
+
+def pack_textures(materials) -> tuple[list, np.ndarray]:
+    """The materials' textures and bump maps as one float32 array (a zero first, two zeros last: a
+    texel's three reads stay inside the data at the last one-channel texel) and per material the
+    ``(offset, width, height, channels)`` of each (None: none)."""
+    data = [np.zeros(1, np.float32)]
+    off = 1
+    table = []
+    for i, m in enumerate(materials):
+        row = []
+        for tex in (m.texture, m.bump):
             if tex is None:
+                row.append(None)
                 continue
             t = np.asarray(tex, dtype=np.float32)
             ch = 1 if t.ndim == 2 else t.shape[2]
             if ch not in (1, 3):
                 raise InputError(f"material {i}: texture has {ch} channels (allowed: 1 or 3)")
-            ints[i, row] = (off, t.shape[1], t.shape[0], ch)
+            row.append((off, t.shape[1], t.shape[0], ch))
             data.append(t.ravel())
             off += t.size
-    data.append(np.zeros(2, np.float32))  # a texel's three reads stay inside the data at the last one-channel texel
-    return recs, np.concatenate(data)
+        table.append(row)
+    data.append(np.zeros(2, np.float32))
+    return table, np.concatenate(data)
+
+
+class TextureCache:
+    """The packed textures of the last frame's materials and the GL buffer holding them, kept while the
+    materials show the same texture arrays: a 2048 x 2048 texture was converted, concatenated and
+    uploaded every frame (+70 ms a frame on the 2-core VM). Arrays that cannot change in place
+    (read-only: :class:`toolkit.raster.scene.Material` stores its textures so) are matched by identity;
+    a writeable one (assigned after the material was made) is compared by content with a copy."""
+
+    def __init__(self):
+        self.key = None
+        self.copies = []
+        self.textures = None
+        self.uploaded = None  # the buffer the data was last written to
+
+    @staticmethod
+    def _key(materials):
+        return tuple((id(t), None if t is None else np.shape(t)) for m in materials for t in (m.texture, m.bump))
+
+    def get(self, materials):
+        """:func:`pack_textures` of ``materials``, and whether it is the one packed last time."""
+        key = self._key(materials)
+        arrays = [t for m in materials for t in (m.texture, m.bump)]
+        if key == self.key and all(np.array_equal(a, c) for a, c in zip(
+                (t for t in arrays if t is not None and getattr(t, "flags", None) is not None and t.flags.writeable),
+                self.copies)):
+            return self.textures, True
+        self.textures = pack_textures(materials)
+        self.key = key
+        self.copies = [np.array(t, copy=True) for t in arrays
+                       if t is not None and getattr(t, "flags", None) is not None and t.flags.writeable]
+        self._hold = arrays  # the arrays the key names by id: held, so that no new array takes their id
+        self.uploaded = None
+        return self.textures, False
 
 
 def pack_lights(lights, eye) -> np.ndarray:

@@ -162,7 +162,7 @@ class FragmentBackend:
         N = len(ids)
         t1 = time.perf_counter()
         mat_buf = r._buffer("mats", S.mats)
-        tex_buf = r._buffer("tex", S.texdata)
+        tex_buf = r._texture_buffer(S.texdata)
         light_buf = r._buffer("lights", S.lights)
         ids_buf = self._put("ids", ids.astype(np.int32))
         rect_buf = self._reserve("rects", 32 * max(N, 1))

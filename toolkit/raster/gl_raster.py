@@ -61,6 +61,7 @@ from toolkit.raster.dispatch import (  # noqa: F401  (re-exported: imported from
     CHUNK_SIZES,
     PACK_ROWS,
     PRIM_NQ,
+    TextureCache,
     pack_lights,
     pack_materials,
     pack_primitives,
@@ -213,6 +214,7 @@ class Rasterizer:
         self._programs: dict = context_programs(ctx)  # shared by the rasterizers of this context
         self.programs_used: set = set()  # (name, defines) of the programs this rasterizer asked for
         self._bufs = BufferPool(self.ctx, GROW_BYTES)  # per-frame records and lists, kept and grown
+        self._tex_cache = TextureCache()  # the packed textures, uploaded once while they do not change
         self._gpu_setup: GpuTriangleSetup | None = None
         if buffer_textures is None:
             buffer_textures = buffer_texture.available(ctx)
@@ -427,6 +429,16 @@ class Rasterizer:
     def _buffer(self, name, data: np.ndarray):
         return self._bufs.put(name, data)
 
+    def _texture_buffer(self, texdata: np.ndarray):
+        """The buffer of the frame's texture data ``texdata`` (:meth:`_frame_setup`'s): written only when
+        the materials' textures changed since it was last written (:class:`TextureCache`)."""
+        c = self._tex_cache
+        buf = self._bufs.get("tex")
+        if c.uploaded is not None and buf is c.uploaded and c.textures is not None and c.textures[1] is texdata:
+            return buf
+        c.uploaded = self._buffer("tex", texdata)
+        return c.uploaded
+
     def _reserve(self, name, nbytes):
         return self._bufs.reserve(name, nbytes)
 
@@ -449,7 +461,7 @@ class Rasterizer:
         F = int(sum(len(scene.meshes[i].faces) for i in gidx))
         P = F + Pc
         self._pack = rec = pack_primitives(prims, out=getattr(self, "_pack", None))
-        mats, texdata = pack_materials(scene.materials)
+        mats, texdata = pack_materials(scene.materials, self._tex_cache.get(scene.materials)[0])
         lights = pack_lights(scene.lights, eye)
         bins = prim_bins(prims, self.pixel_angle)
         # binning records (cap axis, b); b as -1 - b for lines and particles (no edge test)
@@ -570,7 +582,7 @@ class Rasterizer:
             rec_bufs.append(self._buffer(f"rec{k}", recs[k]))
             list_bufs.append(self._reserve(f"list{k}", 4 * max(int(caps[k].sum()), 1)))
         mat_buf = self._buffer("mats", mats)
-        tex_buf = self._buffer("tex", texdata)
+        tex_buf = self._texture_buffer(texdata)
         light_buf = self._buffer("lights", lights)
         t2 = time.perf_counter()
         for b, buf in ((0, self.map_buf), (1, self.deriv_buf), (2, prim_buf), (4, pbin_buf), (7, self.out_buf),

@@ -28,7 +28,8 @@ class Material:
     ``gouraud`` (lit per vertex, intensities interpolated), ``phong`` (normals interpolated, lit per pixel).
     ``reflection``: ``lambert``, ``phong`` (R.V) or ``blinn`` (N.H). ``texture``: (h, w, 3) float RGB in
     [0, 1] multiplying the base colour, sampled bilinearly with repeat at the interpolated uv.
-    ``bump``: (h, w) height map in texture units; ``bump_scale`` scales it.
+    ``bump``: (h, w) height map in texture units; ``bump_scale`` scales it. Both are stored as read-only
+    copies: assign a new array to change one.
     """
 
     color: tuple = (1.0, 1.0, 1.0)
@@ -45,6 +46,14 @@ class Material:
     def __post_init__(self):
         if self.shading not in SHADINGS:
             raise InputError(f"material shading {self.shading!r} (allowed: {', '.join(SHADINGS)})")
+        for name in ("texture", "bump"):
+            # a read-only copy: the rasterizer uploads a texture once and keeps it while the material
+            # shows the same array (toolkit.raster.dispatch.TextureCache); assign a new one to change it
+            t = getattr(self, name)
+            if t is not None:
+                t = np.array(t, copy=True)
+                t.setflags(write=False)
+                setattr(self, name, t)
         if self.reflection not in REFLECTIONS:
             raise InputError(f"material reflection {self.reflection!r} (allowed: {', '.join(REFLECTIONS)})")
 
