@@ -250,6 +250,9 @@ def test_textures_are_uploaded_once_and_follow_new_arrays(gl_ctx, monkeypatch):
     monkeypatch.setattr(BufferPool, "put", lambda self, name, data: (writes.append(name), put(self, name, data))[1])
     with pytest.raises(ValueError, match="read-only"):
         mat.texture[0, 0, 0] = 1.0
+    import pickle
+
+    assert not pickle.loads(pickle.dumps(mat)).texture.flags.writeable  # a farm worker's copy too
     with Rasterizer(gl_ctx, d, v, tile=8) as r:
         def frame():
             g = r.render(sc, np.zeros(3), "gpstep", "depth")

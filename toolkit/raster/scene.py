@@ -54,6 +54,17 @@ class Material:
                 t = np.array(t, copy=True)
                 t.setflags(write=False)
                 setattr(self, name, t)
+
+    def __setstate__(self, state):
+        # an unpickled material (a farm worker's scene) gets its textures read-only again
+        self.__dict__.update(state)
+        for name in ("texture", "bump"):
+            t = self.__dict__.get(name)
+            if isinstance(t, np.ndarray) and t.flags.writeable:
+                if not t.flags.owndata:
+                    t = t.copy()
+                t.setflags(write=False)
+                self.__dict__[name] = t
         if self.reflection not in REFLECTIONS:
             raise InputError(f"material reflection {self.reflection!r} (allowed: {', '.join(REFLECTIONS)})")
 
