@@ -205,18 +205,22 @@ class TextureCache:
     def _key(materials):
         return tuple((id(t), None if t is None else np.shape(t)) for m in materials for t in (m.texture, m.bump))
 
+    @staticmethod
+    def _changeable(t) -> bool:
+        return t is not None and (not isinstance(t, np.ndarray) or t.flags.writeable)
+
     def get(self, materials):
         """:func:`pack_textures` of ``materials``, and whether it is the one packed last time."""
         key = self._key(materials)
         arrays = [t for m in materials for t in (m.texture, m.bump)]
-        if key == self.key and all(np.array_equal(a, c) for a, c in zip(
-                (t for t in arrays if t is not None and getattr(t, "flags", None) is not None and t.flags.writeable),
-                self.copies)):
+        if key == self.key and all(
+                (c is None and not self._changeable(a)) or (c is not None and np.array_equal(a, c))
+                for a, c in zip(arrays, self.copies)):
             return self.textures, True
         self.textures = pack_textures(materials)
         self.key = key
-        self.copies = [np.array(t, copy=True) for t in arrays
-                       if t is not None and getattr(t, "flags", None) is not None and t.flags.writeable]
+        # per array: None where it cannot change in place (read-only), else a copy to compare with
+        self.copies = [np.array(t, copy=True) if self._changeable(t) else None for t in arrays]
         self._hold = arrays  # the arrays the key names by id: held, so that no new array takes their id
         self.uploaded = None
         return self.textures, False
