@@ -200,6 +200,7 @@ class TextureCache:
         self.copies = []
         self.textures = None
         self.uploaded = None  # the buffer the data was last written to
+        self._hold = []  # the arrays the key names by id: held, so that no new array takes their id
 
     @staticmethod
     def _key(materials):
@@ -221,7 +222,7 @@ class TextureCache:
         self.key = key
         # per array: None where it cannot change in place (read-only), else a copy to compare with
         self.copies = [np.array(t, copy=True) if self._changeable(t) else None for t in arrays]
-        self._hold = arrays  # the arrays the key names by id: held, so that no new array takes their id
+        self._hold = arrays
         self.uploaded = None
         return self.textures, False
 
