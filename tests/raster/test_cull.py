@@ -173,17 +173,17 @@ def test_a_room_sums_its_solid_angles_once_while_the_eye_moves_inside(monkeypatc
 
     V, F = _ico(3, 3.0, (0.0, 0.0, 1.5))
     room = F[:, ::-1]
+    wall = np.array([2.97, 0.5, 2.0])  # just outside the curved wall, inside its box
+    inside = bool(topology.winding_numbers(room, V, wall, np.zeros(len(room), np.int64), 1)[0] < -0.75)
     calls = []
-    real = topology.winding_numbers
-    monkeypatch.setattr(topology, "winding_numbers", lambda *a: calls.append(1) or real(*a))
+    real = topology._windings  # the sum itself (winding_numbers and auto_cull's cached sums call it)
+    monkeypatch.setattr(topology, "_windings", lambda *a: calls.append(1) or real(*a))
     path = [np.array([0.01 * k, 0.0, 1.5]) for k in range(20)]  # 20 cm inside a 3 m room
     assert all(auto_cull(room, V, e) is True for e in path)
     assert len(calls) == 1
     out, back = np.array([4.0, 0.0, 1.5]), np.array([0.5, 0.0, 1.5])
     assert auto_cull(room, V, out) is False  # outside its box: no sum needed
     assert auto_cull(room, V, np.array([2.9, 0.0, 1.5])) is True  # near the wall: summed again
-    wall = np.array([2.97, 0.5, 2.0])  # just outside the curved wall, inside its box
-    inside = bool(real(room, V, wall, np.zeros(len(room), np.int64), 1)[0] < -0.75)
     assert not inside and auto_cull(room, V, wall) is False
     assert auto_cull(room, V, back) is True
     assert 2 <= len(calls) <= 4

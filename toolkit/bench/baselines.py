@@ -31,14 +31,14 @@ def faces_drawn(vertices: np.ndarray, faces: np.ndarray, eye) -> np.ndarray:
     closed parts whose back faces :func:`toolkit.raster.topology.auto_cull` culls, every face of the
     rest. The GL baselines draw the same set, so that no method is spared the back faces another draws
     (GL's own face culling would drop the same faces)."""
-    from toolkit.raster.topology import auto_cull
+    from toolkit.raster.topology import _dets, auto_cull
 
     faces = np.asarray(faces)
     m = auto_cull(faces, vertices, eye)
     if m is False:
         return faces
     rel = np.asarray(vertices, dtype=np.float64) - np.asarray(eye, dtype=np.float64)
-    det = np.einsum("ij,ij->i", rel[faces[:, 0]], np.cross(rel[faces[:, 1]], rel[faces[:, 2]]))
+    det = _dets(rel[faces[:, 0]], rel[faces[:, 1]], rel[faces[:, 2]])
     return faces[(det <= 0) | ~np.asarray(m, dtype=bool)]  # normals (B - A) x (C - A) towards the eye
 
 

@@ -46,25 +46,25 @@ class Material:
     def __post_init__(self):
         if self.shading not in SHADINGS:
             raise InputError(f"material shading {self.shading!r} (allowed: {', '.join(SHADINGS)})")
+        self._freeze_textures(copy=True)
+
+    def _freeze_textures(self, copy: bool) -> None:
+        # read-only textures: the rasterizer uploads a texture once and keeps it while the material
+        # shows the same array (toolkit.raster.dispatch.TextureCache); assign a new one to change it.
+        # ``copy``: always copy (a caller's array), else only one that is writeable and not its own data
         for name in ("texture", "bump"):
-            # a read-only copy: the rasterizer uploads a texture once and keeps it while the material
-            # shows the same array (toolkit.raster.dispatch.TextureCache); assign a new one to change it
-            t = getattr(self, name)
-            if t is not None:
+            t = self.__dict__.get(name)
+            if t is None or (not copy and isinstance(t, np.ndarray) and not t.flags.writeable):
+                continue
+            if copy or not isinstance(t, np.ndarray) or not t.flags.owndata:
                 t = np.array(t, copy=True)
-                t.setflags(write=False)
-                setattr(self, name, t)
+            t.setflags(write=False)
+            self.__dict__[name] = t
 
     def __setstate__(self, state):
         # an unpickled material (a farm worker's scene) gets its textures read-only again
         self.__dict__.update(state)
-        for name in ("texture", "bump"):
-            t = self.__dict__.get(name)
-            if isinstance(t, np.ndarray) and t.flags.writeable:
-                if not t.flags.owndata:
-                    t = t.copy()
-                t.setflags(write=False)
-                self.__dict__[name] = t
+        self._freeze_textures(copy=False)
         if self.reflection not in REFLECTIONS:
             raise InputError(f"material reflection {self.reflection!r} (allowed: {', '.join(REFLECTIONS)})")
 

@@ -13,6 +13,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from toolkit.raster.vec import _ccross, _dot, _length, _planes
+
 SOFT_ALL = 7  # all three edges ramped
 
 
@@ -100,8 +102,6 @@ _TOPOLOGY_BY_ID: dict = {}
 def _topology(faces: np.ndarray, vertices: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """:func:`edge_topology` plus ``code (3 F,) int64``: ``2 mate_face + same`` per stored edge, -2 where
     the edge has no mate (what :func:`_edge_columns` reads per frame)."""
-    import hashlib
-
     ident = (id(faces), id(vertices))
     seen = _TOPOLOGY_BY_ID.get(ident)
     if seen is not None:
@@ -111,6 +111,18 @@ def _topology(faces: np.ndarray, vertices: np.ndarray) -> tuple[np.ndarray, np.n
             return _TOPOLOGY_CACHE[key]
     faces_c = np.ascontiguousarray(faces, dtype=np.int64)
     vertices_c = np.ascontiguousarray(vertices, dtype=np.float64)
+    key, hit = _topology_of_content(faces_c, vertices_c)
+    if len(_TOPOLOGY_BY_ID) >= _TOPOLOGY_CACHE_SIZE:
+        _TOPOLOGY_BY_ID.pop(next(iter(_TOPOLOGY_BY_ID)))
+    _TOPOLOGY_BY_ID[ident] = (faces_c.copy(), vertices_c.copy(), key)
+    return hit
+
+
+def _topology_of_content(faces_c: np.ndarray, vertices_c: np.ndarray):
+    """``(content key, topology)`` of contiguous int64 faces and float64 vertices, through
+    :data:`_TOPOLOGY_CACHE` (hashed by content)."""
+    import hashlib
+
     key = (faces_c.shape, vertices_c.shape, hashlib.blake2b(faces_c.data, digest_size=16).digest(),
            hashlib.blake2b(vertices_c.data, digest_size=16).digest())
     hit = _TOPOLOGY_CACHE.get(key)
@@ -120,10 +132,7 @@ def _topology(faces: np.ndarray, vertices: np.ndarray) -> tuple[np.ndarray, np.n
         if len(_TOPOLOGY_CACHE) >= _TOPOLOGY_CACHE_SIZE:
             _TOPOLOGY_CACHE.pop(next(iter(_TOPOLOGY_CACHE)))
         hit = _TOPOLOGY_CACHE[key] = (mate, same, code)
-    if len(_TOPOLOGY_BY_ID) >= _TOPOLOGY_CACHE_SIZE:
-        _TOPOLOGY_BY_ID.pop(next(iter(_TOPOLOGY_BY_ID)))
-    _TOPOLOGY_BY_ID[ident] = (faces_c.copy(), vertices_c.copy(), key)
-    return hit
+    return key, hit
 
 
 def edge_topology(faces: np.ndarray, vertices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -243,7 +252,7 @@ def resolve_cull(cull_back, hsr: str):
     return cull_back
 
 
-def closed_parts(faces: np.ndarray, vertices: np.ndarray):
+def closed_parts(faces: np.ndarray, vertices: np.ndarray, topology=None):
     """The connected parts of a mesh (faces joined by the mates of :func:`edge_topology`), computed once
     per mesh content and cached with its topology.
 
@@ -254,10 +263,11 @@ def closed_parts(faces: np.ndarray, vertices: np.ndarray):
     closed surface, and of a volume not negligible against its faces'), ``outward (C,) bool`` (its
     signed volume, ``sum det[A, B, C] / 6`` in the stored winding, is positive: the normals
     ``(B - A) x (C - A)`` point out of it) and the bounding box ``lo, hi (C, 3)`` of its vertices.
+    ``topology``: the mesh's :func:`_topology`, if the caller holds it.
     """
     from types import SimpleNamespace
 
-    mate, same, _ = _topology(faces, vertices)
+    mate, same, _ = _topology(faces, vertices) if topology is None else topology
     hit = _PARTS_CACHE.get(id(mate))
     if hit is not None and hit[0] is mate:
         return hit[1]
@@ -280,11 +290,7 @@ def closed_parts(faces: np.ndarray, vertices: np.ndarray):
     hi = np.maximum.reduceat(np.maximum(np.maximum(a, b), c)[order], starts, axis=0)
     # the signed volume about each part's box centre (a closed part's is the same about any point)
     centre = (0.5 * (lo + hi))[label]
-    a -= centre
-    b -= centre
-    c -= centre
-    det = (a[:, 0] * (b[:, 1] * c[:, 2] - b[:, 2] * c[:, 1]) + a[:, 1] * (b[:, 2] * c[:, 0] - b[:, 0] * c[:, 2])
-           + a[:, 2] * (b[:, 0] * c[:, 1] - b[:, 1] * c[:, 0]))
+    det = _dets(a - centre, b - centre, c - centre)
     vol = np.bincount(label, weights=det, minlength=C)
     size = np.bincount(label, weights=np.abs(det), minlength=C)
     parts = SimpleNamespace(label=label, usable=closed & (np.abs(vol) > 1e-9 * size), outward=vol > 0,
@@ -295,17 +301,27 @@ def closed_parts(faces: np.ndarray, vertices: np.ndarray):
     return parts
 
 
+def _dets(a, b, c) -> np.ndarray:
+    """``det[a, b, c] = a . (b x c)`` per row of three ``(F, 3)`` arrays (the column helpers of
+    :mod:`toolkit.raster.vec`)."""
+    return _dot(_planes(a), _ccross(_planes(b), _planes(c)))
+
+
 def winding_numbers(faces: np.ndarray, vertices: np.ndarray, point, label: np.ndarray, n: int) -> np.ndarray:
     """The winding number ``(n,)`` of each part ``label`` of the triangles about ``point (3,)``: the sum of
     their signed solid angles over 4 pi (van Oosterom and Strackee: ``tan(O / 2) = a . (b x c) /
     (|a| |b| |c| + (a . b) |c| + (a . c) |b| + (b . c) |a|)``, ``a, b, c`` the corners relative to the
     point, float64). +1 inside a part whose normals point out, -1 inside one whose normals point in."""
-    corners = np.asarray(vertices, dtype=np.float64)[np.asarray(faces, dtype=np.int64)] - np.asarray(point, float)
-    a, b, c = corners[:, 0], corners[:, 1], corners[:, 2]
-    la, lb, lc = (np.sqrt(np.einsum("ij,ij->i", x, x)) for x in (a, b, c))
-    num = np.einsum("ij,ij->i", a, np.cross(b, c))
-    den = (la * lb * lc + np.einsum("ij,ij->i", a, b) * lc + np.einsum("ij,ij->i", a, c) * lb
-           + np.einsum("ij,ij->i", b, c) * la)
+    corners = np.asarray(vertices, dtype=np.float64)[np.asarray(faces, dtype=np.int64)]
+    return _windings(corners - np.asarray(point, dtype=np.float64), label, n)
+
+
+def _windings(rel: np.ndarray, label: np.ndarray, n: int) -> np.ndarray:
+    """:func:`winding_numbers` of corners ``rel (F, 3, 3)`` already relative to the point."""
+    a, b, c = (_planes(rel[:, k]) for k in range(3))
+    la, lb, lc = _length(a), _length(b), _length(c)
+    num = _dot(a, _ccross(b, c))
+    den = la * lb * lc + _dot(a, b) * lc + _dot(a, c) * lb + _dot(b, c) * la
     return np.bincount(label, weights=2.0 * np.arctan2(num, den), minlength=n) / (4.0 * np.pi)
 
 
@@ -361,13 +377,12 @@ def _part_windings(p, faces, vertices, eye, parts: np.ndarray) -> np.ndarray:
             need.append(k)
     if need:
         sel = np.isin(p.label, need)
-        f = np.asarray(faces)[sel]
         lab = p.label[sel]
-        w_new = winding_numbers(f, vertices, eye, lab, p.n)
-        corners = np.asarray(vertices, dtype=np.float64)[f]
-        centroid = corners.mean(axis=1)
-        radius = np.sqrt(((corners - centroid[:, None]) ** 2).sum(axis=2)).max(axis=1)
-        clear = np.sqrt(((centroid - eye) ** 2).sum(axis=1)) - radius
+        rel = np.asarray(vertices, dtype=np.float64)[np.asarray(faces, dtype=np.int64)[sel]] - eye
+        w_new = _windings(rel, lab, p.n)
+        centroid = rel.mean(axis=1)
+        radius = np.sqrt(((rel - centroid[:, None]) ** 2).sum(axis=2)).max(axis=1)
+        clear = np.sqrt((centroid ** 2).sum(axis=1)) - radius
         free = np.full(p.n, np.inf)
         np.minimum.at(free, lab, clear)
         for k in need:
@@ -405,8 +420,9 @@ def _held(mesh):
             and e["f0"].shape == faces.shape and e["v0"].shape == vertices.shape
             and np.array_equal(e["f0"], faces) and np.array_equal(e["v0"], vertices)):
         return faces, vertices, pose, e
-    e = {"faces": faces, "vertices": vertices, "f0": np.array(faces, copy=True), "v0": np.array(vertices, copy=True),
-         "topology": _topology(faces, vertices)}
+    f0 = np.array(faces, dtype=np.int64, copy=True)
+    v0 = np.array(vertices, dtype=np.float64, copy=True)
+    e = {"faces": faces, "vertices": vertices, "f0": f0, "v0": v0, "topology": _topology_of_content(f0, v0)[1]}
     owner.__dict__[_MESH_CACHE] = e
     return faces, vertices, pose, e
 
@@ -427,7 +443,7 @@ def mesh_auto_cull(mesh, eye) -> "bool | np.ndarray":
     if len(faces) == 0:
         return False
     if "parts" not in e:
-        e["parts"] = closed_parts(faces, vertices)
+        e["parts"] = closed_parts(faces, vertices, e["topology"])
     if pose is not None:
         eye = (np.asarray(eye, dtype=np.float64).reshape(3) - pose.pivot - pose.translate) @ pose.rotation
         eye = eye / pose.scale + pose.pivot
