@@ -77,6 +77,10 @@ def test_auto_cull_decisions():
     assert isinstance(m, np.ndarray) and m.tolist() == [False] * len(F) + [True] * (len(F2) - len(F))
     with pytest.raises(InputError, match="cull_back 'front'"):
         check_cull("front")
+    assert auto_cull(np.zeros((0, 3), np.int64), V, (5.0, 0.0, 0.0)) is False  # no faces
+    V_nan = V.copy()
+    V_nan[0] = np.nan  # a non-finite vertex: its part has no usable volume, nothing is culled
+    assert auto_cull(F, V_nan, (5.0, 0.0, 0.0)) is False
     for ok in (True, False, "auto", np.True_):
         check_cull(ok)
     with pytest.raises(InputError, match="cull_back 1 "):
